@@ -1,0 +1,322 @@
+"""Closed-loop assembly of the five subsystems under two asynchronous samplers.
+
+:func:`assemble` connects the blocks (paper Fig. 1, §III) and compiles the
+result once into named CasADi Functions.  The compiled :class:`ClosedLoop`
+is immutable; its :attr:`ClosedLoop.hybrid` is a
+:class:`~hai_analysis.simulate.HybridSystem` in the *original* coordinates
+
+    z = [X, S, m_s, P, T, R, m_r, eta_p, eta_c]
+
+(``m_s``, ``m_r``: interface memory, e.g. the held sample of the ``"held"``
+error reading or the FOH slope).  The paper's offset/error coordinates
+``q = [q_p, q_c]`` are a change of variables of ``z`` around an operating
+point or manifold; :mod:`hai_analysis.loop._offsets` builds them, with the
+error dynamics obtained by CasADi Jacobians.  Simulating in ``z`` is exact
+(the errors are functions of ``z``, recorded as outputs) and avoids drift.
+
+Jump maps: ``G1`` (plant sampler, the status interface samples ``Ya``)
+updates ``S, m_s`` and resets ``eta_p``; ``G2`` (commander sampler, the
+intervention interface samples ``Yc``) updates ``R, m_r`` and resets
+``eta_c``; each leaves the other block alone.  When both are due the
+solution takes two successive jumps, plant first by default
+(``jump_order``), the reverse order being equally a solution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Callable, Mapping
+
+import casadi as ca
+import numpy as np
+
+from .._errors import ModelDefinitionError, ModelDimensionError, ParameterError
+from ..blocks import (
+    CommanderInterface,
+    CommanderTrust,
+    ParameterSet,
+    PerformanceEstimation,
+    Signals,
+    StatusInterface,
+    SystemDynamics,
+    TriggerRule,
+)
+from ..blocks._freeze import as_column, empty, freeze
+from ..simulate._system import HybridSystem, JumpComponent
+
+__all__ = ["ClosedLoop", "assemble", "SAMPLERS"]
+
+#: Names of the two samplers, in the order of the jump components.
+SAMPLERS = ("plant", "commander")
+_PARTS = ("X", "S", "m_s", "P", "T", "R", "m_r", "eta_p", "eta_c")
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """The compiled closed loop (build with :func:`assemble`).
+
+    Attributes
+    ----------
+    name : str
+        Model name.
+    dynamics, status, performance, trust, commander : blocks
+        The five subsystems.
+    plant_trigger, commander_trigger : TriggerRule
+        Trigger rules of sampler 1 (plant) and sampler 2 (commander).
+    params : ParameterSet
+        All model parameters, including ``tau_p`` and ``tau_c``.
+    slices : mapping
+        Slice of each part of ``z`` (keys ``X, S, m_s, P, T, R, m_r, eta_p, eta_c``).
+    functions : mapping of str to casadi.Function
+        Named compiled Functions of ``(t, z, p)``: ``flow``, ``G1``, ``G2``,
+        ``V_p``, ``W_p``, ``V_c``, ``W_u``, ``e_m``, ``e_u``, ``Ya``, ``Ys``,
+        ``Yc``, ``E_a``, ``E_c``, ``outputs``.
+    hybrid : HybridSystem
+        The hybrid system ``(C, f, D, G)`` for the simulator.
+    """
+
+    name: str
+    dynamics: SystemDynamics
+    status: StatusInterface
+    performance: PerformanceEstimation
+    trust: CommanderTrust
+    commander: CommanderInterface
+    plant_trigger: TriggerRule
+    commander_trigger: TriggerRule
+    params: ParameterSet
+    slices: Mapping[str, slice]
+    functions: Mapping[str, ca.Function]
+    hybrid: HybridSystem
+    symbols: Mapping[str, ca.SX] = field(repr=False, default_factory=dict)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the components of ``z``."""
+        return self.hybrid.state_names
+
+    @property
+    def n_z(self) -> int:
+        """Dimension of ``z``."""
+        return self.hybrid.n_x
+
+    def part(self, z: np.ndarray, name: str) -> np.ndarray:
+        """The part ``name`` (e.g. ``"X"``) of a state vector or of rows of states."""
+        return np.asarray(z)[..., self.slices[name]]
+
+    def param_values(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
+        """Parameter vector with named overrides (see :meth:`ParameterSet.values`)."""
+        return self.params.values(overrides)
+
+    def initial_state(self, X0, P0, T0, *, S0=None, R0=None, t0: float = 0.0, params=None) -> np.ndarray:
+        """A consistent initial state ``z0``.
+
+        Both samplers are taken to have just sampled at ``t0`` (timers zero,
+        held samples equal to the current signals, so ``e_m = e_u = 0`` in
+        the ``"held"`` reading).  ``S0`` defaults to ``Ya(X0)`` and ``R0`` to
+        ``Yc`` at ``t0`` (needed only when the interface state is not a copy
+        of its input).
+
+        Parameters
+        ----------
+        X0, P0, T0 : array_like
+            Initial plant, performance and trust states.
+        S0, R0 : array_like, optional
+            Initial interface states.
+        t0 : float
+            Initial time.
+        params : array_like or mapping, optional
+            Parameter vector or overrides.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        p = self._p(params)
+        X0 = self._sized(X0, "X")
+        Ya0 = np.asarray(self.dynamics.h_a(X0, self._arg(self.dynamics, p))).ravel()
+        S0 = Ya0 if S0 is None else self._sized(S0, "S")
+        ms0 = np.asarray(self.status.protocol.initial_memory(S0, Ya0, t0)).ravel()
+        Ys0 = np.asarray(self.status.h_s(S0, self._arg(self.status, p))).ravel()
+        T0, P0 = self._sized(T0, "T"), self._sized(P0, "P")
+        Yc0 = np.asarray(self.trust.h_c(Ys0, T0, self._arg(self.trust, p))).ravel()
+        R0 = Yc0 if R0 is None else self._sized(R0, "R")
+        mr0 = np.asarray(self.commander.protocol.initial_memory(R0, Yc0, t0)).ravel()
+        return np.concatenate([X0, S0, ms0, P0, T0, R0, mr0, [0.0, 0.0]])
+
+    def evaluate(self, name: str, t: float, z, params=None) -> np.ndarray:
+        """Evaluate the named compiled Function at one point."""
+        if name not in self.functions:
+            raise ParameterError(f"no function {name!r}; available: {', '.join(self.functions)}")
+        return np.asarray(self.functions[name](t, z, self._p(params))).ravel()
+
+    def _p(self, params) -> np.ndarray:
+        if params is None or isinstance(params, Mapping):
+            return self.params.values(params)
+        p = np.asarray(params, dtype=float).ravel()
+        if p.size != len(self.params):
+            raise ParameterError(f"parameter vector has {p.size} entries; the model has {len(self.params)}")
+        return p
+
+    @staticmethod
+    def _arg(block, p):
+        return p if block.params is not None else np.zeros(0)
+
+    def _sized(self, v, part: str) -> np.ndarray:
+        arr = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
+        n = self.slices[part].stop - self.slices[part].start
+        if arr.size == 1 and n > 1:
+            arr = np.full(n, arr[0])
+        if arr.size != n:
+            raise ModelDimensionError(f"initial {part} has {arr.size} entries; the model has {n}")
+        return arr
+
+
+def _check_params(params: ParameterSet, *blocks) -> None:
+    for b in blocks:
+        bp = getattr(b, "params", None)
+        if bp is not None and bp is not params:
+            raise ModelDefinitionError(
+                f"{type(b).__name__} was built with a different ParameterSet; build every block with the same one"
+            )
+
+
+def _check_dims(cmd, dyn, st, perf, tr) -> None:
+    checks = [
+        (cmd.n_r, dyn.n_r, "R (commander interface state)", "the reference input of the system dynamics"),
+        (st.protocol.n_input, dyn.n_y, "the status interface input", "Ya"),
+        (perf.n_ys, st.h_s.size1_out(0), "the Ys input of performance estimation", "Ys"),
+        (tr.f_c.size1_in(0), perf.f_p.size1_out(0), "the P input of trust", "P"),
+        (tr.h_c.size1_in(0), st.h_s.size1_out(0), "the Ys input of h_c", "Ys"),
+        (cmd.protocol.n_input, tr.h_c.size1_out(0), "the commander interface input", "Yc"),
+    ]
+    for a, b, what, other in checks:
+        if a != b:
+            raise ModelDimensionError(f"{what} has dimension {a} but {other} has dimension {b}")
+
+
+def assemble(
+    name: str,
+    *,
+    commander: CommanderInterface,
+    dynamics: SystemDynamics,
+    status: StatusInterface,
+    performance: PerformanceEstimation,
+    trust: CommanderTrust,
+    plant_trigger: TriggerRule,
+    commander_trigger: TriggerRule,
+    params: ParameterSet,
+    outputs: Mapping[str, Callable[[Signals], ca.SX]] | None = None,
+    jump_order: tuple[str, str] = SAMPLERS,
+) -> ClosedLoop:
+    """Connect the five subsystems and compile the closed loop.
+
+    Parameters
+    ----------
+    name : str
+        Model name.
+    commander, dynamics, status, performance, trust : blocks
+        The subsystems (all built with ``params``).
+    plant_trigger, commander_trigger : TriggerRule
+        Trigger rules; their ``tau`` names must be parameters.
+    params : ParameterSet
+        The model's parameters.
+    outputs : mapping, optional
+        Extra scalar outputs ``{name: rule(signals) -> SX}`` recorded by the simulator.
+    jump_order : tuple of str
+        Order of the two successive jumps when both samplers are due.
+
+    Returns
+    -------
+    ClosedLoop
+
+    Raises
+    ------
+    ModelDimensionError
+        If connected signals disagree in dimension.
+    ModelDefinitionError
+        If blocks use different parameter sets or a trigger is not scalar.
+    """
+    _check_params(params, dynamics, status, performance, trust, commander.protocol, status.protocol)
+    _check_dims(commander, dynamics, status, performance, trust)
+    for rule in (plant_trigger, commander_trigger):
+        if rule.tau not in params:
+            raise ModelDefinitionError(f"trigger '{rule.name}' uses tau parameter {rule.tau!r}, which is not in the model")
+    if sorted(jump_order) != sorted(SAMPLERS):
+        raise ModelDefinitionError(f"jump_order must be a permutation of {SAMPLERS}; got {jump_order}")
+
+    sp, cp = status.protocol, commander.protocol
+    sizes = dict(X=dynamics.n_x, S=sp.n_state, m_s=sp.n_memory, P=performance.f_p.size1_out(0),
+                 T=trust.f_c.size1_out(0), R=cp.n_state, m_r=cp.n_memory, eta_p=1, eta_c=1)
+    slices, start = {}, 0
+    for part in _PARTS:
+        slices[part] = slice(start, start + sizes[part])
+        start += sizes[part]
+    state_names = (dynamics.state_names + status.names + tuple(f"s.{m}" for m in sp.memory_names)
+                   + performance.names + trust.names + commander.names
+                   + tuple(f"r.{m}" for m in cp.memory_names) + ("eta_p", "eta_c"))
+    if len(set(state_names)) != len(state_names):
+        raise ModelDefinitionError(f"state names clash across blocks: {state_names}")
+
+    t, z, p = ca.SX.sym("t"), ca.SX.sym("z", start), params.symbol
+    pz = {k: z[s] for k, s in slices.items()}
+
+    def arg(block):
+        return p if block.params is not None else empty()
+
+    Ya = dynamics.h_a(pz["X"], arg(dynamics))
+    Ys = status.h_s(pz["S"], arg(status))
+    Yc = trust.h_c(Ys, pz["T"], arg(trust))
+    E_a, E_c = dynamics.env(t, arg(dynamics)), trust.env(t, arg(trust))
+    e_m = sp.sampling_error(Ya, pz["S"], pz["m_s"])
+    e_u = cp.sampling_error(Yc, pz["R"], pz["m_r"])
+    sig = Signals(t=t, X=pz["X"], S=pz["S"], P=pz["P"], T=pz["T"], R=pz["R"], eta_p=pz["eta_p"],
+                  eta_c=pz["eta_c"], Ya=Ya, Ys=Ys, Yc=Yc, E_a=E_a, E_c=E_c, e_m=e_m, e_u=e_u, params=params)
+
+    dS, dms = sp.flow(Ya, pz["S"], pz["m_s"], t, arg(sp))
+    dR, dmr = cp.flow(Yc, pz["R"], pz["m_r"], t, arg(cp))
+    flow = ca.vertcat(dynamics.f_a(pz["R"], E_a, pz["X"], arg(dynamics)), dS, dms,
+                      performance.f_p(Ys, pz["P"], arg(performance)),
+                      trust.f_c(pz["P"], E_c, pz["T"], arg(trust)), dR, dmr, 1, 1)
+    S_plus, ms_plus = sp.jump(Ya, pz["S"], pz["m_s"], t, arg(sp))
+    R_plus, mr_plus = cp.jump(Yc, pz["R"], pz["m_r"], t, arg(cp))
+    G1 = ca.vertcat(pz["X"], S_plus, ms_plus, pz["P"], pz["T"], pz["R"], pz["m_r"], 0, pz["eta_c"])
+    G2 = ca.vertcat(pz["X"], pz["S"], pz["m_s"], pz["P"], pz["T"], R_plus, mr_plus, pz["eta_p"], 0)
+
+    trig = {}
+    for rule, (vn, wn), e, eta in ((plant_trigger, ("V_p", "W_p"), e_m, pz["eta_p"]),
+                                   (commander_trigger, ("V_c", "W_u"), e_u, pz["eta_c"])):
+        V, W = as_column(rule.V(sig), vn), as_column(rule.W(e), wn)
+        if V.numel() != 1 or W.numel() != 1:
+            raise ModelDefinitionError(f"trigger '{rule.name}': V and W must be scalar")
+        trig[vn], trig[wn] = V, W
+        tau = params[rule.tau]
+        trig["guard_" + vn] = ca.fmin(eta - tau, W - V)       # D_i = {eta >= tau} ∩ {V <= W}
+        trig["margin_" + vn] = ca.fmax(tau - eta, V - W)      # C_i = {eta <= tau} ∪ {V >= W}
+
+    extra = {k: as_column(rule(sig), k) for k, rule in (outputs or {}).items()}
+    for k, v in extra.items():
+        if v.numel() != 1:
+            raise ModelDefinitionError(f"output {k!r} must be scalar; got {v.numel()} entries")
+    out_names = (dynamics.output_names + status.output_names + trust.output_names
+                 + tuple(f"e_m_{k}" for k in range(e_m.numel())) + tuple(f"e_u_{k}" for k in range(e_u.numel()))
+                 + ("V_p", "W_p", "V_c", "W_u") + tuple(extra))
+    y = ca.vertcat(Ya, Ys, Yc, e_m, e_u, trig["V_p"], trig["W_p"], trig["V_c"], trig["W_u"], *extra.values())
+
+    ins, names = [t, z, p], ["t", "z", "p"]
+    F = {k: freeze(k, ins, names, [v], [k]) for k, v in dict(
+        flow=flow, G1=G1, G2=G2, V_p=trig["V_p"], W_p=trig["W_p"], V_c=trig["V_c"], W_u=trig["W_u"],
+        e_m=e_m, e_u=e_u, Ya=Ya, Ys=Ys, Yc=Yc, E_a=E_a, E_c=E_c, outputs=y).items()}
+    guards = {s: freeze(f"guard_{s}", ins, names, [trig["guard_" + v]], ["d"]) for s, v in zip(SAMPLERS, ("V_p", "V_c"))}
+    margin = freeze("flow_margin", ins, names, [ca.vertcat(trig["margin_V_p"], trig["margin_V_c"])], ["c"])
+    hybrid = HybridSystem(
+        name=name, state_names=state_names, flow=F["flow"],
+        jumps=(JumpComponent("plant", guards["plant"], F["G1"]), JumpComponent("commander", guards["commander"], F["G2"])),
+        flow_margin=margin, param_names=params.names, param_values=params.defaults,
+        outputs=F["outputs"], output_names=out_names,
+        jump_order=tuple(SAMPLERS.index(s) for s in jump_order),
+    )
+    symbols = MappingProxyType(dict(t=t, z=z, p=p, **{f"sig_{k}": v for k, v in
+                                                     dict(Ya=Ya, Ys=Ys, Yc=Yc, e_m=e_m, e_u=e_u).items()}))
+    return ClosedLoop(name, dynamics, status, performance, trust, commander, plant_trigger, commander_trigger,
+                      params, MappingProxyType(slices), MappingProxyType(F), hybrid, symbols)
