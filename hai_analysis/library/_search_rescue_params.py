@@ -31,7 +31,7 @@ Two places where the paper's formulas and its reported numbers disagree
 Survivor positions are not listed in the paper.  They are drawn with
 ``numpy.random.default_rng(survivor_seed)``: survivor ``j`` sits at the
 formation centre ``c(t_j)`` at a uniformly drawn time ``t_j`` in
-``[0, horizon]``, displaced by ``survivor_spread`` times a uniform radius in
+``[0, survivor_window * horizon]``, displaced by ``survivor_spread`` times a uniform radius in
 a uniform direction, so the search path meets most of them.
 """
 
@@ -92,6 +92,9 @@ class SearchRescueConfig:
         Seed of the survivor layout.
     survivor_spread : float
         Largest distance of a survivor from the path centre (km).
+    survivor_window : float
+        Survivors lie on the part of the path travelled in
+        ``[0, survivor_window * horizon]``.
     horizon : float
         Horizon used to place survivors along the path (s).
     k_p : float
@@ -121,8 +124,9 @@ class SearchRescueConfig:
     reference_reading: Literal["frequency", "typeset"] = "frequency"
     status_reading: Literal["found_fraction", "typeset"] = "found_fraction"
     error_reading: Literal["held", "state"] = "held"
-    survivor_seed: int = 7
-    survivor_spread: float = 1.5
+    survivor_seed: int = 1
+    survivor_spread: float = 0.5
+    survivor_window: float = 0.6
     horizon: float = HORIZON
     k_p: float = 4.0
     amplitude: float = 6.0
@@ -174,7 +178,7 @@ class SearchRescueConfig:
 
     def _draw_survivors(self) -> tuple[tuple[float, float], ...]:
         rng = np.random.default_rng(self.survivor_seed)
-        times = np.sort(rng.uniform(0.0, self.horizon, self.n_survivors))
+        times = np.sort(rng.uniform(0.0, self.survivor_window * self.horizon, self.n_survivors))
         radius = self.survivor_spread * rng.uniform(0.0, 1.0, self.n_survivors)
         angle = rng.uniform(0.0, TWO_PI, self.n_survivors)
         pos = self.centre(times) + np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=-1)
@@ -185,6 +189,6 @@ class SearchRescueConfig:
         unknown = set(overrides) - set(self.__dataclass_fields__)
         if unknown:
             raise ParameterError(f"unknown setting(s) {sorted(unknown)}; known: {', '.join(self.__dataclass_fields__)}")
-        if "survivor_seed" in overrides or "n_survivors" in overrides or "survivor_spread" in overrides:
+        if {"survivor_seed", "n_survivors", "survivor_spread", "survivor_window", "horizon"} & set(overrides):
             overrides.setdefault("survivors", None)
         return replace(self, **overrides)

@@ -1,5 +1,19 @@
 """Loop: closed-loop assembly under asynchronous event-triggered sampling, offsets, assumption checks."""
 
+from ._assumptions import AssumptionReport, AssumptionResult, CheckStatus, check_assumptions
 from ._closed_loop import SAMPLERS, ClosedLoop, assemble
+from ._offsets import OffsetCoordinates, OperatingPoint, find_operating_point, offset_coordinates
 
-__all__ = ["SAMPLERS", "ClosedLoop", "assemble"]
+__all__ = [
+    "SAMPLERS",
+    "AssumptionReport",
+    "AssumptionResult",
+    "CheckStatus",
+    "ClosedLoop",
+    "OffsetCoordinates",
+    "OperatingPoint",
+    "assemble",
+    "check_assumptions",
+    "find_operating_point",
+    "offset_coordinates",
+]

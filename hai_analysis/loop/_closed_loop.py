@@ -43,7 +43,7 @@ from ..blocks import (
     TriggerRule,
 )
 from ..blocks._freeze import as_column, empty, freeze
-from ..simulate._system import HybridSystem, JumpComponent
+from ..simulate import HybridSystem, JumpComponent
 
 __all__ = ["ClosedLoop", "assemble", "SAMPLERS"]
 
