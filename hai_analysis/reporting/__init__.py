@@ -1,0 +1,30 @@
+"""Reporting: the paper's numerical example (§IV) as runs, a report and figures.
+
+Pipeline: :func:`run_paper_missions` -> :class:`PaperRuns` ->
+:func:`paper_report` -> :class:`PaperReport`, and
+:func:`make_figures` for the paper's Figs. 2–7.
+"""
+
+from ._paper_runs import (
+    DEFAULT_KP,
+    FIG5_RUN,
+    READING_VARIANTS,
+    REFERENCE_TAU,
+    PaperRuns,
+    ReadingRun,
+    RunKey,
+    commander_equilibrium,
+    run_paper_missions,
+)
+
+__all__ = [
+    "DEFAULT_KP",
+    "FIG5_RUN",
+    "READING_VARIANTS",
+    "REFERENCE_TAU",
+    "PaperRuns",
+    "ReadingRun",
+    "RunKey",
+    "commander_equilibrium",
+    "run_paper_missions",
+]
