@@ -1,7 +1,8 @@
 """Library: ready models (the paper's search-and-rescue example, classical loops)."""
 
+from ._classical import classical_etc_loop
 from ._search_rescue import KAPPA_NAMES, mission_initial_state, search_and_rescue
 from ._search_rescue_params import HORIZON, KP_VALUES, MISSIONS, TAUS, Mission, SearchRescueConfig
 
-__all__ = ["HORIZON", "KAPPA_NAMES", "KP_VALUES", "MISSIONS", "TAUS", "Mission", "SearchRescueConfig",
+__all__ = ["HORIZON", "KAPPA_NAMES", "KP_VALUES", "MISSIONS", "TAUS", "Mission", "SearchRescueConfig", "classical_etc_loop",
            "mission_initial_state", "search_and_rescue"]

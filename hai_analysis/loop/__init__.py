@@ -1,6 +1,7 @@
 """Loop: closed-loop assembly under asynchronous event-triggered sampling, offsets, assumption checks."""
 
 from ._assumptions import AssumptionReport, AssumptionResult, CheckStatus, check_assumptions
+from ._dwell import DwellTimeCheck, check_dwell_time
 from ._closed_loop import SAMPLERS, ClosedLoop, assemble
 from ._offsets import OffsetCoordinates, OperatingPoint, find_operating_point, offset_coordinates
 
@@ -10,6 +11,8 @@ __all__ = [
     "AssumptionResult",
     "CheckStatus",
     "ClosedLoop",
+    "DwellTimeCheck",
+    "check_dwell_time",
     "OffsetCoordinates",
     "OperatingPoint",
     "assemble",

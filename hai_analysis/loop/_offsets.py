@@ -28,6 +28,9 @@ from .._errors import ModelDefinitionError, ModelDimensionError
 from ..blocks._freeze import empty, freeze
 from ._closed_loop import ClosedLoop
 
+#: Newton tolerance, iteration limit and accepted residual of the operating-point search.
+OP_ABSTOL, OP_MAX_ITER, OP_RESIDUAL_TOL = 1e-12, 100, 1e-8
+
 __all__ = ["OperatingPoint", "OffsetCoordinates", "offset_coordinates", "find_operating_point"]
 
 
@@ -170,7 +173,9 @@ def offset_coordinates(loop: ClosedLoop, op: OperatingPoint) -> OffsetCoordinate
     fz = loop.functions["flow"](t, z_of_q, p)
     dz = {k: fz[s] for k, s in sl.items()}
     Xs_dot = ca.jacobian(Xs_expr, t) if isinstance(op.X, ca.Function) else ca.DM.zeros(n["X"])
-    Ya_dot = ca.jtimes(Ya, X, dz["X"])                               # dh_a/dX · f_a
+    X_sym = ca.SX.sym("X", n["X"])
+    dha = ca.Function("dh_a", [X_sym, p], [ca.jacobian(loop.dynamics.h_a(X_sym, P_), X_sym)])
+    Ya_dot = ca.mtimes(dha(X, p), dz["X"])                            # dh_a/dX · f_a
     S_sym, T_sym = ca.SX.sym("S", n["S"]), ca.SX.sym("T", n["T"])
     Yc_expr = loop.trust.h_c(loop.status.h_s(S_sym, P_), T_sym, P_)
     dYc_dS, dYc_dT = ca.jacobian(Yc_expr, S_sym), ca.jacobian(Yc_expr, T_sym)
@@ -230,14 +235,17 @@ def find_operating_point(loop: ClosedLoop, z_guess, *, t: float = 0.0, params=No
     G = ca.Function("op", [zf], [ca.vertcat(*res)])
     guess = np.asarray(z_guess, dtype=float).ravel()[:n_free]
     try:
-        solver = ca.rootfinder("op_solver", "newton", G, {"error_on_fail": True, "abstol": 1e-12, "max_iter": 100})
+        solver = ca.rootfinder("op_solver", "newton", G, {"error_on_fail": True, "abstol": OP_ABSTOL,
+                                                          "max_iter": OP_MAX_ITER})
         sol = np.asarray(solver(guess)).ravel()
     except RuntimeError as exc:
         raise ModelDefinitionError(
             f"no operating point found near the guess for '{loop.name}' ({exc.__class__.__name__}). If the plant "
             "is driven by a time-varying input it has no equilibrium: pass the manifold X*(t) to OperatingPoint."
         ) from None
-    if not np.all(np.isfinite(sol)) or np.max(np.abs(np.asarray(G(sol)))) > 1e-8:
-        raise ModelDefinitionError(f"operating point search for '{loop.name}' did not converge")
+    if not np.all(np.isfinite(sol)) or np.max(np.abs(np.asarray(G(sol)))) > OP_RESIDUAL_TOL:
+        raise ModelDefinitionError(
+            f"operating point search for '{loop.name}' did not converge. If the plant is driven by a "
+            "time-varying input it has no equilibrium: pass the manifold X*(t) to OperatingPoint.")
     part = {k: sol[sl[k]] for k in ("X", "S", "P", "T", "R")}
     return OperatingPoint(part["X"], part["S"], part["P"], part["T"], part["R"], label=label)
