@@ -5,6 +5,17 @@ Pipeline: :func:`run_paper_missions` -> :class:`PaperRuns` ->
 :func:`make_figures` for the paper's Figs. 2–7.
 """
 
+from ._paper_report import (
+    CONVERGENCE_TOL,
+    DETECTION_THRESHOLD,
+    PAPER_NUMBERS,
+    SETTLE_RATE_TOL,
+    SETTLE_WINDOW,
+    MissionResult,
+    PaperReport,
+    ResidualBand,
+    paper_report,
+)
 from ._paper_runs import (
     DEFAULT_KP,
     FIG5_RUN,
@@ -18,6 +29,15 @@ from ._paper_runs import (
 )
 
 __all__ = [
+    "CONVERGENCE_TOL",
+    "DETECTION_THRESHOLD",
+    "PAPER_NUMBERS",
+    "SETTLE_RATE_TOL",
+    "SETTLE_WINDOW",
+    "MissionResult",
+    "PaperReport",
+    "ResidualBand",
+    "paper_report",
     "DEFAULT_KP",
     "FIG5_RUN",
     "READING_VARIANTS",
