@@ -1,0 +1,171 @@
+"""Command line: ``hai-analysis simulate | check-assumptions | paper | models``.
+
+Models are named data: a built-in model name plus ``--set NAME=VALUE``
+overrides; the CLI never imports or evaluates code a user names.  Every
+command takes ``--json`` for a machine-readable summary on standard
+output.  Exit codes: 0 success, 1 a run that ended early (see its
+termination cause), 2 bad input (with a message naming the problem).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+import numpy as np
+
+from . import __version__
+from ._errors import HaiError
+
+EXIT_RUN_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+def _fail(exc: Exception) -> None:
+    click.echo(f"error: {exc}", err=True)
+    sys.exit(EXIT_BAD_INPUT)
+
+
+def _emit(data: dict, as_json: bool, text: str) -> None:
+    click.echo(json.dumps(data, indent=2, default=float) if as_json else text)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="hai-analysis")
+def main() -> None:
+    """Certified, simulation-checked stability of human-autonomy interaction."""
+
+
+def _model_options(fn):
+    fn = click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE",
+                      help="Override a parameter (e.g. k_p=40) or a setting (e.g. reference_reading=typeset).")(fn)
+    fn = click.option("--model", default="search_and_rescue", show_default=True,
+                      help="Name of a built-in model (see `hai-analysis models`).")(fn)
+    return fn
+
+
+@main.command()
+def models() -> None:
+    """List the built-in models, their parameters and settings."""
+    import dataclasses
+
+    from .library import MODELS
+
+    for m in MODELS.values():
+        loop = m.build(m.config_type())
+        click.echo(f"{m.name}: {m.description}\n  missions: {', '.join(m.missions)}\n  parameters:")
+        for line in loop.params.describe().splitlines():
+            click.echo(f"    {line}")
+        fields = [f.name for f in dataclasses.fields(m.config_type) if f.name not in loop.params and f.name != "survivors"]
+        click.echo(f"  settings: {', '.join(fields)}")
+
+
+@main.command()
+@_model_options
+@click.option("--mission", default="A", show_default=True, help="Mission of the paper's Table I (A, B or C).")
+@click.option("--tau", type=float, default=None, help="Set tau_p = tau_c = TAU [s].")
+@click.option("--tau-p", type=float, default=None, help="Minimum inter-sample time of the plant sampler [s].")
+@click.option("--tau-c", type=float, default=None, help="Minimum inter-sample time of the commander sampler [s].")
+@click.option("--k-p", "k_p", type=float, default=None, help="Agent controller gain [1/s].")
+@click.option("--horizon", type=float, default=40.0, show_default=True, help="Simulated time [s].")
+@click.option("--jump-order", type=click.Choice(["plant-first", "commander-first"]), default="plant-first",
+              show_default=True, help="Order of the two successive jumps when both samplers are due.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/simulate"),
+              show_default=True, help="Folder for arc.npz, summary.json and figures.")
+@click.option("--no-figures", is_flag=True, help="Do not write figures.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_order, out_dir, no_figures, as_json):
+    """Simulate one mission of a built-in model and write the hybrid arc, a summary and figures."""
+    from .library import parse_overrides, resolve_model
+    from .reporting._run_summary import atomic_write_text, run_figures, run_summary
+    from .simulate import simulate as run
+
+    try:
+        if tau is not None and (tau_p is not None or tau_c is not None):
+            raise click.UsageError("give either --tau or --tau-p/--tau-c, not both")
+        if not horizon > 0:
+            raise click.UsageError(f"--horizon must be positive; got {horizon}")
+        spec, config, loop, params = resolve_model(model, parse_overrides(overrides))
+        for name, value in (("tau_p", tau if tau is not None else tau_p), ("tau_c", tau if tau is not None else tau_c),
+                            ("k_p", k_p)):
+            if value is not None:
+                params[name] = value
+        for name in ("tau_p", "tau_c"):
+            if name in params and not params[name] > 0:
+                raise click.UsageError(f"{name} must be positive; got {params[name]}")
+        if mission.upper() not in spec.missions:
+            raise click.UsageError(f"unknown mission {mission!r}; {model} has missions {', '.join(spec.missions)}")
+        p = loop.param_values(params)
+        z0 = spec.initial_state(loop, mission.upper(), p)
+        system = loop.hybrid if jump_order == "plant-first" else loop.hybrid.with_jump_order((1, 0))
+    except (HaiError, ValueError) as exc:
+        _fail(exc)
+    traj = run(system, z0, (0.0, horizon), params=p)
+    summary = run_summary(loop, traj, p, model=model, settings={"mission": mission.upper(), "jump_order": jump_order,
+                                                                 **{k: v for k, v in parse_overrides(overrides).items()}})
+    out_dir.mkdir(parents=True, exist_ok=True)
+    traj.save(out_dir / "arc.npz")
+    files = ["arc.npz", "summary.json"]
+    if not no_figures:
+        files += [f.name for f in run_figures(loop, traj, out_dir, model=model,
+                                              survivors=getattr(config, "survivors", None))]
+    summary["files"] = [str(out_dir / f) for f in files]
+    atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2, default=float))
+    counts = ", ".join(f"{k}: {v['count']}" for k, v in summary["samplers"].items())
+    text = (f"{model} mission {mission.upper()}: {traj.termination.name} at t = {traj.t[-1]:g} s\n"
+            f"samples {counts} (periodic at min tau: {summary['periodic_samples_at_min_tau']})\n"
+            f"wrote {', '.join(summary['files'])}")
+    if "paper_example" in summary:
+        pe = summary["paper_example"]
+        band = pe["residual_band_after_0.4s"]
+        text += (f"\nresidual after 0.4 s in [{band[0]:.3f}, {band[1]:.3f}] km; q_c "
+                 f"{'converged' if pe['q_c_converged'] else 'did not converge'} to A_c "
+                 f"(P*={pe['A_c']['P_star']:.4f}, T*={pe['A_c']['T_star']:.4f})")
+    _emit(summary, as_json, text)
+    if not traj.success:
+        sys.exit(EXIT_RUN_FAILED)
+
+
+@main.command("check-assumptions")
+@_model_options
+@click.option("--samples", type=click.IntRange(1, 100000), default=64, show_default=True,
+              help="Random sample states around the missions' initial states.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the sample generator.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+def check_assumptions_cmd(model, overrides, samples, seed, as_json):
+    """Report the paper's Assumptions 1-7, each as holds / fails with evidence and a witness."""
+    from .library import parse_overrides, resolve_model
+    from .loop import check_assumptions
+
+    try:
+        spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
+        p = loop.param_values(params)
+        points = np.array([spec.initial_state(loop, m, p) for m in spec.missions])
+    except (HaiError, ValueError) as exc:
+        _fail(exc)
+    rep = check_assumptions(loop, points, params=p, n_samples=samples, seed=seed)
+    _emit(rep.to_dict(), as_json, str(rep))
+
+
+@main.command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/paper"),
+              show_default=True, help="Folder for the figures and report.json.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+def paper(out_dir, as_json):
+    """Reproduce the paper's example: figures 2-7 and its reported numbers side by side."""
+    from .reporting import make_figures, paper_report, run_paper_missions
+    from .reporting._run_summary import atomic_write_text
+
+    runs = run_paper_missions()
+    report = paper_report(runs)
+    figures = make_figures(runs, out_dir)
+    data = report.to_dict()
+    data["figures"] = [str(f) for f in figures]
+    atomic_write_text(Path(out_dir) / "report.json", json.dumps(data, indent=2, default=float))
+    _emit(data, as_json, f"{report}\nwrote {len(figures)} figures and report.json to {out_dir}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

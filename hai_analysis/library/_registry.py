@@ -1,0 +1,121 @@
+"""Built-in models by name, with ``key=value`` overrides from the command line.
+
+A model on the command line is data: the name of a built-in model and
+overrides.  An override key is either a *parameter* of the compiled model
+(changed per run, e.g. ``k_p=40``, ``tau_c=0.5``) or a *setting* of its
+configuration (changes the graph, e.g. ``reference_reading=typeset``,
+``n_agents=20``).  Nothing is imported or evaluated from user text.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+from .._errors import ParameterError
+from ..loop import ClosedLoop
+from ._search_rescue import mission_initial_state, search_and_rescue
+from ._search_rescue_params import MISSIONS, SearchRescueConfig
+
+__all__ = ["BuiltinModel", "MODELS", "resolve_model", "parse_overrides"]
+
+
+@dataclass(frozen=True)
+class BuiltinModel:
+    """A ready model: how to build it and how to start its missions."""
+
+    name: str
+    description: str
+    config_type: type
+    build: Callable[[object], ClosedLoop]
+    initial_state: Callable[[ClosedLoop, str, object], object]
+    missions: tuple[str, ...]
+
+
+MODELS: Mapping[str, BuiltinModel] = {
+    "search_and_rescue": BuiltinModel(
+        "search_and_rescue", "the paper's swarm search-and-rescue example (10 agents, 10 survivors)",
+        SearchRescueConfig, search_and_rescue, mission_initial_state, tuple(MISSIONS)),
+}
+
+
+def parse_overrides(items) -> dict[str, str]:
+    """Parse ``["k=v", ...]`` into a dict of strings.
+
+    Raises
+    ------
+    ParameterError
+        On an item without ``=`` or an empty key, or a key given twice.
+    """
+    out: dict[str, str] = {}
+    for item in items or ():
+        key, sep, value = str(item).partition("=")
+        key, value = key.strip(), value.strip()
+        if not sep or not key or not value:
+            raise ParameterError(f"override {item!r} must look like NAME=VALUE, e.g. k_p=40")
+        if key in out:
+            raise ParameterError(f"override {key!r} given twice")
+        out[key] = value
+    return out
+
+
+def _typed(field: dataclasses.Field, key: str, text: str):
+    kind = field.type if isinstance(field.type, type) else str(field.type)
+    try:
+        if kind in (int, "int"):
+            return int(text)
+        if kind in (float, "float"):
+            return float(text)
+    except ValueError:
+        raise ParameterError(f"setting {key!r} needs a {kind if isinstance(kind, str) else kind.__name__}; got {text!r}") from None
+    if "tuple" in str(kind):
+        raise ParameterError(f"setting {key!r} cannot be given on the command line")
+    return text
+
+
+def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
+    """Build a built-in model with overrides.
+
+    Parameters
+    ----------
+    name : str
+        Name of a built-in model (see :data:`MODELS`).
+    overrides : mapping of str to str
+        ``{key: value}`` from ``--set key=value``.
+
+    Returns
+    -------
+    tuple
+        ``(BuiltinModel, config, ClosedLoop, parameter overrides as floats)``.
+
+    Raises
+    ------
+    ParameterError
+        Unknown model name or key, or a value of the wrong type.
+    """
+    if name not in MODELS:
+        raise ParameterError(f"unknown model {name!r}; built-in models: {', '.join(MODELS)}")
+    model = MODELS[name]
+    overrides = dict(overrides or {})
+    fields = {f.name: f for f in dataclasses.fields(model.config_type)}
+    # parameter names are known only after building; build the default first
+    default_loop = model.build(model.config_type())
+    settings, params = {}, {}
+    for key, text in overrides.items():
+        if key in default_loop.params:
+            try:
+                params[key] = float(text)
+            except ValueError:
+                raise ParameterError(f"parameter {key!r} needs a number; got {text!r}") from None
+        elif key in fields:
+            settings[key] = _typed(fields[key], key, text)
+        else:
+            raise ParameterError(
+                f"{key!r} is neither a parameter nor a setting of {name}. Parameters: "
+                f"{', '.join(default_loop.params.names)}. Settings: "
+                f"{', '.join(k for k in fields if k != 'survivors' and k not in default_loop.params)}")
+    config = model.config_type().with_overrides(**settings) if settings else model.config_type()
+    loop = model.build(config) if settings else default_loop
+    loop.params.values(params)  # validates finiteness
+    return model, config, loop, params
