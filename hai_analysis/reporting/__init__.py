@@ -5,6 +5,7 @@ Pipeline: :func:`run_paper_missions` -> :class:`PaperRuns` ->
 :func:`make_figures` for the paper's Figs. 2–7.
 """
 
+from ._paper_figures import FIGURE_FILES, make_figures
 from ._paper_report import (
     CONVERGENCE_TOL,
     DETECTION_THRESHOLD,
@@ -29,6 +30,8 @@ from ._paper_runs import (
 )
 
 __all__ = [
+    "FIGURE_FILES",
+    "make_figures",
     "CONVERGENCE_TOL",
     "DETECTION_THRESHOLD",
     "PAPER_NUMBERS",
