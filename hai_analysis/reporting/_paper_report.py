@@ -189,7 +189,7 @@ class PaperReport:
         raise KeyError(f"no run ({mission}, {tau}, {k_p}) in the report")
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dictionary (plain floats, ints, bools, lists)."""
+        """A JSON-ready dictionary (plain floats, ints, bools, lists; ``nan`` becomes ``None``)."""
         out = {f: getattr(self, f) for f in self.__dataclass_fields__}
         out["residual"] = [asdict(r) for r in self.residual]
         out["missions"] = [asdict(m) for m in self.missions]
@@ -243,7 +243,7 @@ def _plain(v: Any) -> Any:
     if isinstance(v, (int, np.integer)):
         return int(v)
     if isinstance(v, (float, np.floating)):
-        return float(v)
+        return float(v) if np.isfinite(v) else None  # strict JSON has no nan/inf
     return v
 
 
