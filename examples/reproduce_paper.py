@@ -13,9 +13,6 @@ and the figures into ``--out``.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import tempfile
 from pathlib import Path
 
 from hai_analysis.reporting import make_figures, paper_report, run_paper_missions
@@ -24,22 +21,6 @@ from hai_analysis.reporting import make_figures, paper_report, run_paper_mission
 DEFAULT_OUT = Path("out/paper")
 #: Name of the JSON report written into the output folder.
 REPORT_FILE = "report.json"
-#: Indentation of the JSON report.
-JSON_INDENT = 2
-
-
-def write_json_atomically(data: dict, path: Path) -> Path:
-    """Write ``data`` as JSON to ``path`` through a temporary file and :func:`os.replace`."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=JSON_INDENT, allow_nan=False)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = run_paper_missions()
     report = paper_report(runs)
     print(report)
-    paths = [write_json_atomically(report.to_dict(), args.out / REPORT_FILE)]
+    paths = [report.save_json(args.out / REPORT_FILE)]
     paths += make_figures(runs, args.out)
     print("\nwrote:")
     for p in paths:

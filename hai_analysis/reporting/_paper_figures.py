@@ -9,12 +9,12 @@ the target folder, then :func:`os.replace`).
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from ._atomic import atomic_write
 from ._paper_report import DETECTION_THRESHOLD, FIG5_WINDOW_END
 from ._paper_runs import DEFAULT_KP, FIG5_RUN, REFERENCE_TAU, PaperRuns
 
@@ -66,16 +66,7 @@ def _new_figure(size: tuple[float, float]) -> Any:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=DPI)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=DPI))
 
 
 def _detection_times(runs: PaperRuns, traj) -> np.ndarray:

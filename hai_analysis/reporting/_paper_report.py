@@ -16,12 +16,16 @@ convergence to the reference.
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
 
+from ._atomic import atomic_write
 from ._paper_runs import DEFAULT_KP, FIG5_RUN, REFERENCE_TAU, PaperRuns, RunKey
 
 __all__ = ["PaperReport", "MissionResult", "ResidualBand", "paper_report", "PAPER_NUMBERS",
@@ -55,6 +59,8 @@ RESIDUAL_TRANSIENT_END = PAPER_NUMBERS["residual_decay_until_s"]
 FIG5_WINDOW_END = 10.0
 #: Start of the steady window in which the residual bands of the two gains are compared (s).
 STEADY_START = 2.0
+#: Indentation of the JSON written by :meth:`PaperReport.save_json`.
+JSON_INDENT = 2
 #: Two samples of different samplers closer than this count as simultaneous (s).
 SIMULTANEITY_TOL = 1e-6
 
@@ -194,6 +200,16 @@ class PaperReport:
         out["residual"] = [asdict(r) for r in self.residual]
         out["missions"] = [asdict(m) for m in self.missions]
         return _plain(out)
+
+    def save_json(self, path: str | os.PathLike[str]) -> Path:
+        """Write :meth:`to_dict` as strict JSON to ``path``, atomically.
+
+        Examples
+        --------
+        >>> report.save_json("out/paper/report.json")  # doctest: +SKIP
+        """
+        data = self.to_dict()
+        return atomic_write(path, lambda fh: json.dump(data, fh, indent=JSON_INDENT, allow_nan=False), binary=False)
 
     def __str__(self) -> str:
         P, T, R = self.equilibrium
