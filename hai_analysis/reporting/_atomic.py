@@ -9,6 +9,9 @@ from typing import IO, Any, Callable
 
 __all__ = ["atomic_write"]
 
+#: Permissions of written files (``mkstemp`` creates them owner-only).
+FILE_MODE = 0o644
+
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None], *, binary: bool = True) -> Path:
     """Write ``path`` through ``write(fh)`` on a temporary file in the same folder, then :func:`os.replace`.
@@ -35,6 +38,7 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None],
     try:
         with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as fh:
             write(fh)
+        os.chmod(tmp, FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
