@@ -6,17 +6,16 @@ Pipeline: :func:`run_paper_missions` -> :class:`PaperRuns` ->
 """
 
 from ._paper_figures import FIGURE_FILES, make_figures
-from ._paper_report import (
+from ._paper_measures import (
     CONVERGENCE_TOL,
     DETECTION_THRESHOLD,
     PAPER_NUMBERS,
     SETTLE_RATE_TOL,
     SETTLE_WINDOW,
     MissionResult,
-    PaperReport,
     ResidualBand,
-    paper_report,
 )
+from ._paper_report import PaperReport, paper_report
 from ._paper_runs import (
     DEFAULT_KP,
     FIG5_RUN,
