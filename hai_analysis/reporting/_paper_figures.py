@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ._atomic import atomic_write
+from .._atomic import atomic_write
 from ._paper_measures import DETECTION_THRESHOLD, FIG5_WINDOW_END
 from ._paper_runs import DEFAULT_KP, FIG5_RUN, REFERENCE_TAU, PaperRuns
 

@@ -25,7 +25,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ._atomic import atomic_write
+from .._atomic import atomic_write
 from ._paper_measures import (
     CONVERGENCE_TOL,
     DETECTION_THRESHOLD,

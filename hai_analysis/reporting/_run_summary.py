@@ -9,13 +9,12 @@ equilibrium ``A_c`` (:func:`~hai_analysis.reporting.commander_equilibrium`).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from .._atomic import atomic_write
 from ..loop import ClosedLoop, check_dwell_time
 from ..simulate import HybridTrajectory
 
@@ -30,18 +29,10 @@ FIGURE_DPI = 120
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder."""
+    """Write ``text`` to ``path`` atomically (creating the folder)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda fh: fh.write(text), binary=False)
 
 
 def run_summary(loop: ClosedLoop, traj: HybridTrajectory, params: np.ndarray, *,
@@ -126,16 +117,8 @@ def run_figures(loop: ClosedLoop, traj: HybridTrajectory, out_dir: Path, *, mode
     written = []
 
     def save(fig, name):
-        path = out_dir / name
-        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{name}.", suffix=".png")
-        os.close(fd)
-        try:
-            fig.savefig(tmp, dpi=FIGURE_DPI)
-            os.replace(tmp, path)
-        finally:
-            Path(tmp).unlink(missing_ok=True)
-            plt.close(fig)
-        written.append(path)
+        written.append(atomic_write(out_dir / name, lambda fh: fig.savefig(fh, format="png", dpi=FIGURE_DPI)))
+        plt.close(fig)
 
     with plt.rc_context({"axes.grid": True, "figure.figsize": (7, 4)}):
         fig, ax = plt.subplots()

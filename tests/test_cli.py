@@ -1,0 +1,84 @@
+"""Command line: outputs, JSON summaries, clear errors and exit codes, nothing half-written."""
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from hai_analysis.cli import main
+
+
+@pytest.fixture()
+def runner():
+    return CliRunner()
+
+
+@pytest.mark.parametrize("cmd", [[], ["simulate"], ["check-assumptions"], ["paper"], ["models"]])
+def test_help_on_every_command(runner, cmd):
+    res = runner.invoke(main, [*cmd, "--help"])
+    assert res.exit_code == 0 and "Usage:" in res.output
+
+
+def test_simulate_writes_arc_summary_and_figures(runner, tmp_path):
+    out = tmp_path / "run"
+    res = runner.invoke(main, ["simulate", "--mission", "A", "--tau", "1", "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert set(data["samplers"]) == {"plant", "commander"}
+    assert data["samplers"]["commander"]["count"] == len(data["samplers"]["commander"]["instants"])
+    assert data["samplers"]["commander"]["count"] < data["periodic_samples_at_min_tau"]
+    assert data["termination"] == "END_OF_HORIZON" and data["dwell_time"]["holds"]
+    lo, hi = data["paper_example"]["residual_band_after_0.4s"]
+    assert 1.40 <= hi <= 1.50 and lo < 0.1        # the paper's band 0 .. 1.47 for k_p = 4
+    assert data["paper_example"]["q_c_converged"]
+    for name in ("arc.npz", "summary.json", "states.png", "samples.png", "residual.png", "path.png"):
+        assert (out / name).is_file()
+    assert json.loads((out / "summary.json").read_text())["final_state"]["P"] == pytest.approx(data["final_state"]["P"])
+
+
+def test_simulate_overrides_change_the_run(runner, tmp_path):
+    res = runner.invoke(main, ["simulate", "--tau", "1", "--set", "k_p=40", "--out", str(tmp_path), "--no-figures",
+                               "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert data["parameters"]["k_p"] == 40.0
+    assert data["paper_example"]["residual_band_after_0.4s"][1] < 0.2   # factor ~10 smaller
+
+
+def test_tau_20_does_not_converge(runner, tmp_path):
+    res = runner.invoke(main, ["simulate", "--tau", "20", "--out", str(tmp_path), "--no-figures", "--json"])
+    assert res.exit_code == 0
+    assert not json.loads(res.output)["paper_example"]["q_c_converged"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "kp=3"], "'kp' is neither a parameter nor a setting"),
+    (["--set", "k_p"], "NAME=VALUE"),
+    (["--set", "k_p=fast"], "needs a number"),
+    (["--set", "reference_reading=sideways"], "reference_reading must be one of"),
+    (["--tau", "1", "--tau-p", "2"], "either --tau or --tau-p"),
+    (["--tau", "-1"], "tau_p must be positive"),
+    (["--mission", "Z"], "unknown mission"),
+    (["--model", "nope"], "unknown model 'nope'"),
+])
+def test_bad_input_exits_2_and_writes_nothing(runner, tmp_path, args, message):
+    out = tmp_path / "never"
+    res = runner.invoke(main, ["simulate", *args, "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert message in res.output
+    assert not out.exists()
+
+
+def test_check_assumptions_json(runner):
+    res = runner.invoke(main, ["check-assumptions", "--samples", "8", "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert {r["assumption"] for r in data["results"]} == {0, 1, 2, 3, 4, 5, 6, 7}
+    failing = [r for r in data["results"] if r["status"] == "fails" and r["reading"] == "basic conditions"]
+    assert [r["condition"] for r in failing] == ["h_a continuously differentiable"]
+    assert failing[0]["witness"] is not None
+
+
+def test_models_lists_parameters(runner):
+    res = runner.invoke(main, ["models"])
+    assert res.exit_code == 0 and "k_p = 4" in res.output and "reference_reading" in res.output
