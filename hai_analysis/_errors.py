@@ -33,3 +33,16 @@ class ParameterError(HaiError, ValueError):
 
 class SimulationError(HaiError, RuntimeError):
     """A simulation could not be carried out as asked (raised only when ``throw=True``)."""
+
+
+# --- certificate engine (hai_analysis.certify) -------------------------------------------------
+
+__all__ += ["CertificateError", "VerificationError"]
+
+
+class CertificateError(HaiError, ValueError):
+    """A certificate file or object is malformed (bad format version, missing key, bad value)."""
+
+
+class VerificationError(HaiError, RuntimeError):
+    """A certificate was asked to be verified strictly and a check failed."""

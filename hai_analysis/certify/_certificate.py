@@ -1,0 +1,148 @@
+"""The :class:`Certificate` result and its versioned JSON file format."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from .._errors import CertificateError
+from ._status import CertificateStatus, Margin
+
+__all__ = ["Certificate", "FORMAT_VERSION", "SCHEMA_PATH", "REQUIRED_KEYS"]
+
+#: Version of the JSON format written by :meth:`Certificate.save`.
+FORMAT_VERSION = "1.0"
+#: JSON Schema of the format.
+SCHEMA_PATH = Path(__file__).resolve().parent.parent / "schemas" / "certificate.schema.json"
+REQUIRED_KEYS = ("format_version", "method", "status", "reason", "loop", "fingerprint", "tau_star",
+                 "tau_periodic_exact", "constants", "lyapunov", "margins", "solver", "timings")
+METHODS = ("closed-form", "tight")
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """A (possibly negative) outcome of :func:`certify_linear`, with everything needed to recheck it.
+
+    Attributes
+    ----------
+    method : {"closed-form", "tight"}
+    status : CertificateStatus
+    reason : str
+        Which block / condition decided the status.
+    loop : dict
+        ``A, B, K, C, name`` as lists (the model that was certified).
+    fingerprint : str
+        :meth:`LinearLoop.fingerprint` of that model.
+    tau_star : float or None
+        Certified minimum inter-sample time (None when not certified).
+    tau_periodic_exact : float or None
+        First loss of stability of periodic sampling (reference, not a proof).
+    constants : dict
+        Closed form: ``gamma``, ``L``, ``lam`` (+ cross-checks); tight: ``segments``, ``timer``.
+    lyapunov : dict
+        Closed form: ``{"P": P}``; tight: ``{"P_grid": [P_0, ..., P_N]}``.
+    margins : tuple of Margin
+        Recomputed ``lambda_min`` of every asserted inequality and the margin it needed.
+    solver, timings : dict
+        Solver name and versions; wall-clock seconds.
+    """
+
+    method: str
+    status: CertificateStatus
+    reason: str
+    loop: dict
+    fingerprint: str
+    tau_star: float | None
+    tau_periodic_exact: float | None
+    constants: dict
+    lyapunov: dict
+    margins: tuple[Margin, ...] = ()
+    solver: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+    format_version: str = FORMAT_VERSION
+
+    @property
+    def certified(self) -> bool:
+        return self.status is CertificateStatus.CERTIFIED
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["status"] = self.status.value
+        d["margins"] = [m.to_dict() for m in self.margins]
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Certificate":
+        """Validate format version and required keys, then build (clear :class:`CertificateError`)."""
+        if not isinstance(data, dict):
+            raise CertificateError("a certificate must be a JSON object")
+        version = data.get("format_version")
+        if version != FORMAT_VERSION:
+            raise CertificateError(f"format_version {version!r} is not supported (expected {FORMAT_VERSION!r}); "
+                                   "re-create the certificate with this version of hai_analysis")
+        missing = [k for k in REQUIRED_KEYS if k not in data]
+        if missing:
+            raise CertificateError(f"certificate lacks required key(s) {missing}; see {SCHEMA_PATH.name}")
+        unknown = set(data) - set(REQUIRED_KEYS)
+        if unknown:
+            raise CertificateError(f"unknown key(s) {sorted(unknown)} in certificate")
+        if data["method"] not in METHODS:
+            raise CertificateError(f"method must be one of {METHODS}; got {data['method']!r}")
+        try:
+            status = CertificateStatus(data["status"])
+        except ValueError:
+            raise CertificateError(f"status {data['status']!r} is not one of "
+                                   f"{[s.value for s in CertificateStatus]}") from None
+        try:
+            margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CertificateError(f"margins must be a list of {{name, value, required}}; {exc}") from None
+        for key in ("tau_star", "tau_periodic_exact"):
+            if data[key] is not None and not isinstance(data[key], (int, float)):
+                raise CertificateError(f"'{key}' must be a number or null; got {data[key]!r}")
+        kw = {k: data[k] for k in REQUIRED_KEYS if k not in ("status", "margins")}
+        return cls(status=status, margins=margins, **kw)
+
+    def save(self, path: str | Path) -> Path:
+        """Write JSON atomically (temporary file in the same folder, then ``os.replace``)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                json.dump(self.to_dict(), fh, indent=1, allow_nan=False)
+                fh.write("\n")
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Certificate":
+        """Read and validate a certificate file.
+
+        Examples
+        --------
+        >>> import tempfile, os
+        >>> from hai_analysis.certify import LinearLoop, certify_linear
+        >>> cert = certify_linear(LinearLoop([[0, 1], [-2, 3]], [[0], [1]], [[1, -4]]))
+        >>> p = cert.save(os.path.join(tempfile.mkdtemp(), "c.json"))
+        >>> Certificate.load(p).tau_star == cert.tau_star
+        True
+        """
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise CertificateError(f"{path}: not valid JSON ({exc})") from None
+        return cls.from_dict(data)
+
+    def margins_to_pandas(self):
+        """The recomputed margins as a DataFrame (name, value, required, ok)."""
+        import pandas as pd
+
+        return pd.DataFrame([{**m.to_dict(), "ok": m.ok} for m in self.margins])

@@ -1,0 +1,164 @@
+"""Linear sampled-data loop ``x' = A x + B u``, ``u = K (C x + e)`` through a ZOH sampler."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._errors import ModelDimensionError, ParameterError
+
+__all__ = ["LinearLoop"]
+
+_FILE_KEYS = {"A", "B", "K", "C", "name"}
+
+
+def _matrix(value, key: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"'{key}' must be a matrix of numbers (list of rows); {exc}") from None
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1) if key == "B" else arr.reshape(1, -1)
+    if arr.ndim != 2:
+        raise ModelDimensionError(f"'{key}' must be 2-D (list of rows); got {arr.ndim}-D")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"'{key}' contains NaN or inf; give finite numbers")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class LinearLoop:
+    """Plant ``x' = A x + B u`` with ``u = K (y + e)``, ``y = C x`` held by a ZOH sampler.
+
+    The sampling error is ``e = y(t_k) - y(t)``; a sample resets it to zero
+    (``lambda = 0``).  With ``xi = [x; e]`` the loop flows as ``xi' = F xi``
+    and jumps as ``xi+ = J xi``.
+
+    Parameters
+    ----------
+    A, B, K : array_like
+        Plant (n x n, n x m) and gain (m x p).
+    C : array_like, optional
+        Measured output (p x n); identity (state feedback) if omitted.
+    name : str
+        Label used in reports.
+
+    Examples
+    --------
+    >>> loop = LinearLoop([[0, 1], [-2, 3]], [[0], [1]], [[1, -4]], name="tabuada2007")
+    >>> loop.n_states, loop.n_outputs
+    (2, 2)
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    C: np.ndarray | None = None
+    name: str = "loop"
+
+    def __post_init__(self) -> None:
+        A, B, K = _matrix(self.A, "A"), _matrix(self.B, "B"), _matrix(self.K, "K")
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise ModelDimensionError(f"'A' must be square; got shape {A.shape}")
+        if B.shape[0] != n:
+            raise ModelDimensionError(f"'B' must have {n} rows (one per state of A); got shape {B.shape}")
+        C = _matrix(np.eye(n) if self.C is None else self.C, "C")
+        if C.shape[1] != n:
+            raise ModelDimensionError(f"'C' must have {n} columns (one per state); got shape {C.shape}")
+        if K.shape != (B.shape[1], C.shape[0]):
+            raise ModelDimensionError(
+                f"'K' must be {B.shape[1]} x {C.shape[0]} (inputs of B x outputs of C); got shape {K.shape}"
+            )
+        for key, val in (("A", A), ("B", B), ("K", K), ("C", C)):
+            object.__setattr__(self, key, val)
+
+    # --- construction from data -------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict) -> "LinearLoop":
+        """Build from a mapping with keys ``A``, ``B``, ``K`` and optional ``C``, ``name``."""
+        if not isinstance(data, dict):
+            raise ParameterError("a loop description must be a mapping with keys A, B, K (optional C, name)")
+        unknown = set(data) - _FILE_KEYS
+        if unknown:
+            raise ParameterError(f"unknown key(s) {sorted(unknown)}; allowed keys are {sorted(_FILE_KEYS)}")
+        for key in ("A", "B", "K"):
+            if key not in data:
+                raise ParameterError(f"missing key '{key}'; add it as a list of rows, e.g. {key} = [[0.0, 1.0]]")
+        return cls(data["A"], data["B"], data["K"], data.get("C"), str(data.get("name", "loop")))
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> "LinearLoop":
+        """Read a loop from a JSON or TOML data file (data only; nothing is evaluated).
+
+        Examples
+        --------
+        >>> import tempfile, os
+        >>> p = os.path.join(tempfile.mkdtemp(), "loop.toml")
+        >>> _ = open(p, "w").write('A = [[0, 1], [-2, 3]]\\nB = [[0], [1]]\\nK = [[1, -4]]\\n')
+        >>> LinearLoop.from_file(p).n_states
+        2
+        """
+        path = Path(path)
+        text = path.read_text(encoding="utf-8")
+        if path.suffix.lower() == ".toml":
+            try:
+                data = tomllib.loads(text)
+            except tomllib.TOMLDecodeError as exc:
+                raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+        elif path.suffix.lower() == ".json":
+            try:
+                data = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise ParameterError(f"{path}: not valid JSON ({exc})") from None
+        else:
+            raise ParameterError(f"{path}: use a .json or .toml file")
+        return cls.from_dict(data)
+
+    def to_dict(self) -> dict:
+        """Plain-data form (lists of floats), the inverse of :meth:`from_dict`."""
+        return {"name": self.name, "A": self.A.tolist(), "B": self.B.tolist(),
+                "K": self.K.tolist(), "C": self.C.tolist()}
+
+    # --- derived quantities -------------------------------------------------------------------
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.C.shape[0]
+
+    @property
+    def closed_loop_matrix(self) -> np.ndarray:
+        """``A + B K C`` (the loop without sampling)."""
+        return self.A + self.B @ self.K @ self.C
+
+    def flow_matrix(self) -> np.ndarray:
+        """``F`` with ``d/dt [x; e] = F [x; e]`` between samples."""
+        acl, bk = self.closed_loop_matrix, self.B @ self.K
+        return np.block([[acl, bk], [-self.C @ acl, -self.C @ bk]])
+
+    def jump_matrix(self) -> np.ndarray:
+        """``J`` with ``[x; e]+ = J [x; e]`` at a sample (``e+ = 0``)."""
+        n, p = self.n_states, self.n_outputs
+        jmp = np.zeros((n + p, n + p))
+        jmp[:n, :n] = np.eye(n)
+        return jmp
+
+    def fingerprint(self) -> str:
+        """SHA-256 of a canonical serialisation of the matrices (``name`` excluded).
+
+        Floats are written with ``repr`` (exact round trip), so any edit of a
+        number changes the fingerprint.
+        """
+        canon = {k: [[repr(float(v)) for v in row] for row in getattr(self, k)] for k in ("A", "B", "K", "C")}
+        canon["sampler"] = "zoh"
+        blob = json.dumps(canon, sort_keys=True, separators=(",", ":")).encode()
+        return hashlib.sha256(blob).hexdigest()
