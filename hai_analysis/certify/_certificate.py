@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from .._atomic import atomic_write
 from .._errors import CertificateError
 from ._status import CertificateStatus, Margin
 
@@ -107,19 +106,11 @@ class Certificate:
         return cls(status=status, margins=margins, **kw)
 
     def save(self, path: str | Path) -> Path:
-        """Write JSON atomically (temporary file in the same folder, then ``os.replace``)."""
+        """Write JSON atomically (shared :func:`hai_analysis._atomic.atomic_write`: temp file + ``os.replace``)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                json.dump(self.to_dict(), fh, indent=1, allow_nan=False)
-                fh.write("\n")
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
+        atomic_write(path, lambda fh: fh.write(text), binary=False)
         return path
 
     @classmethod

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -68,7 +69,9 @@ def solve_problem(problem: cp.Problem, block: str) -> SolveOutcome:
     an unknown status becomes SOLVER_ERROR.
     """
     try:
-        problem.solve(solver=SDP_SOLVER)
+        with warnings.catch_warnings():       # "may be inaccurate" is handled by the status table
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=SDP_SOLVER)
     except cp.error.SolverError as exc:
         return SolveOutcome(CertificateStatus.SOLVER_ERROR,
                             f"{block}: Clarabel raised SolverError ({exc}); possibly infeasible", None, 0.0)

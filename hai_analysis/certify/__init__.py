@@ -1,0 +1,28 @@
+"""Certificate engine: certified minimum inter-sample times for sampled loops.
+
+Linear ZOH loops first (independent of the HAI model layer):
+:class:`LinearLoop` + :func:`certify_linear` -> :class:`Certificate`;
+:class:`Certificate` + :class:`LinearLoop` -> :func:`verify` ->
+:class:`VerificationReport`.  See ``docs/certify.md``.
+"""
+
+from ._certificate import FORMAT_VERSION, SCHEMA_PATH, Certificate
+from ._certify import certify_linear, emulation_data
+from ._corpus import classic_loops, linear_corpus, random_loop
+from ._hinf import hinf_norm
+from ._lmi import bounded_real_gamma, certify_brl
+from ._loop import LinearLoop
+from ._periodic import discretised_loop_matrix, exact_periodic_limit
+from ._smallgain import LinearSmallGain, check_sandwich
+from ._status import CVXPY_STATUS_TABLE, CertificateStatus, Margin
+from ._tau import closed_form_tau, phi_ode_tau
+from ._tight import tight_feasible, tight_tau
+from ._verify import Check, VerificationReport, verify
+
+__all__ = [
+    "FORMAT_VERSION", "SCHEMA_PATH", "Certificate", "certify_linear", "emulation_data", "classic_loops",
+    "linear_corpus", "random_loop", "hinf_norm", "bounded_real_gamma", "certify_brl", "LinearLoop",
+    "discretised_loop_matrix", "exact_periodic_limit", "LinearSmallGain", "check_sandwich",
+    "CVXPY_STATUS_TABLE", "CertificateStatus", "Margin", "closed_form_tau", "phi_ode_tau",
+    "tight_feasible", "tight_tau", "Check", "VerificationReport", "verify",
+]
