@@ -76,4 +76,4 @@ def hinf_norm(A, B, C, D=None) -> float:
             lo = mid
         else:
             hi = mid
-    return hi
+    return float(hi)

@@ -55,8 +55,9 @@ class LinearSmallGain:
         return self.rho_slope * np.asarray(s, dtype=float)
 
     def U(self, v_p, v_c):
-        """``max(V_p, rho(V_c))``."""
-        return np.maximum(np.asarray(v_p, dtype=float), self.rho(v_c))
+        """``max(V_p, rho(V_c))`` (a float for scalar inputs)."""
+        out = np.maximum(np.asarray(v_p, dtype=float), self.rho(v_c))
+        return float(out) if out.ndim == 0 else out
 
     def rho_between(self, s) -> bool:
         """``chi_p(s) < rho(s) < chi_c^{-1}(s)`` at every ``s > 0`` given."""
