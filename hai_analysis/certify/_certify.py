@@ -23,6 +23,8 @@ __all__ = ["certify_linear", "emulation_data"]
 GAMMA_SLACK = 1e-5
 #: L used in the bound is ||C B K|| inflated by this relative slack (makes L^2 I - (CBK)'CBK > 0).
 L_SLACK = 1e-9
+#: Bisection bracket of the tight method when no periodic limit was found: this many closed-form bounds.
+TAU_MAX_OVER_CLOSED_FORM = 10.0
 
 
 def _solver_info() -> dict:
@@ -94,8 +96,11 @@ def _tight(loop: LinearLoop, tau, tau_exact, segments, timer, t0) -> Certificate
         sol = tight_feasible(loop, tau, segments, timer)
         total = sol.solve_time
     else:
-        tau_max = tau_exact if np.isfinite(tau_exact) else 10.0 * closed_form_tau(
-            hinf_norm(*emulation_data(loop)[:3]), float(np.linalg.norm(emulation_data(loop)[3], 2)))
+        if np.isfinite(tau_exact):
+            tau_max = tau_exact
+        else:       # periodic sampling never lost stability in the scan: bracket by the emulation bound
+            acl, be, ch, G = emulation_data(loop)
+            tau_max = TAU_MAX_OVER_CLOSED_FORM * closed_form_tau(hinf_norm(acl, be, ch), float(np.linalg.norm(G, 2)))
         sol, trace = tight_tau(loop, tau_max, segments, timer)
         total = sum(s.solve_time for s in trace)
         if sol is None:
