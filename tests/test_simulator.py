@@ -358,3 +358,25 @@ def test_pure_flow_without_guards_or_margin():
     traj = simulate(decay, [1.0], (0.5, 2.5))
     assert traj.t[0] == 0.5 and traj.t[-1] == 2.5 and traj.n_jumps == 0
     np.testing.assert_allclose(traj.x[:, 0], np.exp(-(traj.t - 0.5)), rtol=1e-9)
+
+
+def test_rounding_sliver_between_c_and_d_still_jumps():
+    # C = {x <= 1}, D = {x >= 1 + 1e-13}: a gap far below event_tol * |x'| = 1e-12
+    t, x, p = _sym(1, 0)
+    args = (t, x, p)
+    reset = JumpComponent("reset", _fun("d", args, x - (1 + 1e-13)), _fun("g", args, ca.DM(0)))
+    saw = HybridSystem("saw", ("x",), _fun("f", args, ca.DM(1)), (reset,), flow_margin=_fun("c", args, 1 - x))
+    traj = simulate(saw, [0.0], (0.0, 3.5))
+    assert traj.success and traj.n_jumps == 3
+    np.testing.assert_allclose(traj.sample_t, [1.0, 2.0, 3.0], atol=1e-10)
+
+
+def test_undefined_guard_is_reported():
+    # the guard sqrt(1 - x) is nan for x > 1: reported, never read as "no event"
+    t, x, p = _sym(1, 0)
+    args = (t, x, p)
+    odd = JumpComponent("odd", _fun("d", args, ca.sqrt(1 - x) - 2), _fun("g", args, x))
+    sys_ = HybridSystem("odd", ("x",), _fun("f", args, ca.DM(1)), (odd,))
+    traj = simulate(sys_, [0.0], (0.0, 3.0))
+    assert traj.termination is TerminationCause.NON_FINITE_STATE
+    assert "guard" in traj.message and 1.0 - SimulationSettings().max_step <= traj.t[-1] <= 1.0

@@ -33,6 +33,8 @@ __all__ = ["Simulator", "simulate"]
 _TIME_ULPS = 8
 #: Illinois iteration: bisect when two steps did not halve the bracket.
 _BRACKET_SHRINK = 0.5
+#: Where the flow leaves C, D is looked for this many event_tol further on.
+_EXIT_PROBE = 4
 #: Bound on location iterations (bisection alone needs ~log2(max_step/event_tol)).
 _MAX_LOCATE_ITERATIONS = 200
 
@@ -140,17 +142,14 @@ class Simulator:
         except RuntimeError as err:
             return self._stepwise(t, h, x, p, err)
         finite = np.all(np.isfinite(xs), axis=1)
-        stop = None
-        if not finite.all():
-            n_ok = int(np.argmin(finite))
-            grid_t, xs = grid_t[:n_ok], xs[:n_ok]
-            stop = _Stop(TerminationCause.NON_FINITE_STATE, f"non-finite state after t = {grid_t[-1] if n_ok else t:.17g}")
-        psi = np.full(grid_t.size, np.nan)
-        if grid_t.size:
-            full_t, full_x = t + h * self._c.grid, np.zeros((self._c.grid.size, x.size))
-            full_x[: grid_t.size] = xs
-            psi = np.asarray(self._c.psi_map(full_t[None, :], full_x.T, p), dtype=float).reshape(-1)[: grid_t.size]
-        return grid_t, xs, psi, stop
+        psi = np.asarray(self._c.psi_map(grid_t[None, :], np.where(finite, xs.T, 0.0), p), dtype=float).reshape(-1)
+        bad = ~finite | np.isnan(psi)
+        if not bad.any():
+            return grid_t, xs, psi, None
+        n_ok = int(np.argmax(bad))
+        what = "state" if not finite[n_ok] else "guard or flow margin (undefined there?)"
+        stop = _Stop(TerminationCause.NON_FINITE_STATE, f"non-finite {what} at t = {grid_t[n_ok]:.17g}")
+        return grid_t[:n_ok], xs[:n_ok], psi[:n_ok], stop
 
     def _stepwise(self, t: float, h: float, x: np.ndarray, p: np.ndarray, err: Exception) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Stop | None]:
         """Failure path: redo a failed chunk one grid interval at a time to keep the good part."""
@@ -163,8 +162,8 @@ class Simulator:
             except _Stop as failure:
                 stop = failure
                 break
-            if not np.all(np.isfinite(xb)):
-                stop = _Stop(TerminationCause.NON_FINITE_STATE, f"non-finite state after t = {ta:.17g}")
+            if not np.all(np.isfinite(xb)) or np.isnan(psi_b):
+                stop = _Stop(TerminationCause.NON_FINITE_STATE, f"non-finite state or guard after t = {ta:.17g}")
                 break
             ts.append(tb), xs.append(xb), psis.append(psi_b)
             if psi_b >= 0:
@@ -259,9 +258,16 @@ class Simulator:
             t, x = self._locate(ta, xa, min(psi_a, 0.0), float(grid_t[i]), xs[i], float(psi[i]), p)
             if not np.all(np.isfinite(x)):
                 raise _Stop(TerminationCause.NON_FINITE_STATE, f"non-finite state after t = {ta:.17g}")
-            arc.flow(np.array([t]), x[None, :], j)
             if not self._in_jump_set(t, x, p):
-                raise _Stop(TerminationCause.LEFT_FLOW_SET, f"the flow left C at t = {t:.17g} (x = {x}) outside D")
+                # outside C but not (yet) in D: tolerate a sliver of width
+                # _EXIT_PROBE * event_tol left by rounding where the boundaries of C and D meet
+                t_probe = t + _EXIT_PROBE * self.settings.event_tol
+                x_probe, _ = self._point(ta, t_probe - ta, xa, p)
+                if not (np.all(np.isfinite(x_probe)) and self._in_jump_set(t_probe, x_probe, p)):
+                    arc.flow(np.array([t]), x[None, :], j)
+                    raise _Stop(TerminationCause.LEFT_FLOW_SET, f"the flow left C at t = {t:.17g} (x = {x}) outside D")
+                t, x = t_probe, x_probe
+            arc.flow(np.array([t]), x[None, :], j)
 
     def run(
         self,
@@ -347,18 +353,20 @@ def simulate(
 
     Examples
     --------
+    A sampler that holds ``u = x`` every ``T = 0.25`` while ``x' = -u``:
+
     >>> import casadi as ca, numpy as np
     >>> from hai_analysis.simulate import HybridSystem, JumpComponent, simulate
-    >>> t = ca.SX.sym("t"); x = ca.SX.sym("x", 2); p = ca.SX.sym("p", 1)
-    >>> f = ca.Function("f", [t, x, p], [ca.vertcat(x[1], -9.81)])
-    >>> d = ca.Function("d", [t, x, p], [ca.fmin(-x[0], -x[1])])
-    >>> g = ca.Function("g", [t, x, p], [ca.vertcat(0, -p[0] * x[1])])
-    >>> ball = HybridSystem("ball", ("h", "v"), f, (JumpComponent("bounce", d, g),),
-    ...                     param_names=("e",), param_values=np.array([0.8]))
-    >>> traj = simulate(ball, [1.0, 0.0], (0.0, 1.0))
-    >>> round(float(traj.sample_t[0]), 10) == round(float(np.sqrt(2 / 9.81)), 10)
+    >>> t = ca.SX.sym("t"); q = ca.SX.sym("q", 3); p = ca.SX.sym("p")
+    >>> x, u, tau = q[0], q[1], q[2]
+    >>> fun = lambda name, e: ca.Function(name, [t, q, p], [e])
+    >>> loop = HybridSystem("held", ("x", "u", "tau"), fun("f", ca.vertcat(-u, 0, 1)),
+    ...     (JumpComponent("sampler", fun("d", tau - p), fun("g", ca.vertcat(x, x, 0))),),
+    ...     param_names=("T",), param_values=np.array([0.25]))
+    >>> traj = simulate(loop, [1.0, 1.0, 0.0], (0.0, 1.1))
+    >>> traj.sample_count("sampler"), traj.termination.name
+    (4, 'END_OF_HORIZON')
+    >>> bool(np.isclose(traj.state("x")[-1], 0.75**4 * (1 - 0.1)))
     True
-    >>> traj.termination.name
-    'END_OF_HORIZON'
     """
     return Simulator(system, settings).run(x0, t_span, params=params, throw=throw)
