@@ -1,0 +1,45 @@
+"""Validation by simulation: sweeps over missions, tau grids and commander populations on Dask,
+and empirical stability boundaries.
+
+Sweeps: :class:`SweepSpec` (a TOML file of data) -> :func:`run_sweep` ->
+:class:`SweepResult` (a Parquet table with summaries and figures).
+Boundaries: a system + initial states -> :func:`empirical_boundary` ->
+:class:`BoundaryResult`.  See ``docs/sweeps.md``.
+"""
+
+from ._boundary import (
+    BOUNDARY_GRID_POINTS,
+    COMMANDER_TOL,
+    DECAY_FRACTION,
+    BoundaryResult,
+    commander_converges,
+    empirical_boundary,
+    norm_decays,
+)
+from ._sweep import DEFAULT_LOCAL_MODE, LOCAL_MODES, run_sweep
+from ._sweep_plots import plot_convergence, plot_samples_saved
+from ._sweep_result import SweepResult
+from ._sweep_runs import COLUMNS, settle_time
+from ._sweep_spec import DISTRIBUTIONS, Distribution, SweepSpec, SweepSpecError
+
+__all__ = [
+    "BOUNDARY_GRID_POINTS",
+    "COMMANDER_TOL",
+    "DECAY_FRACTION",
+    "BoundaryResult",
+    "commander_converges",
+    "empirical_boundary",
+    "norm_decays",
+    "DEFAULT_LOCAL_MODE",
+    "LOCAL_MODES",
+    "run_sweep",
+    "plot_convergence",
+    "plot_samples_saved",
+    "SweepResult",
+    "COLUMNS",
+    "settle_time",
+    "DISTRIBUTIONS",
+    "Distribution",
+    "SweepSpec",
+    "SweepSpecError",
+]
