@@ -35,6 +35,8 @@ _TIME_ULPS = 8
 _BRACKET_SHRINK = 0.5
 #: Where the flow leaves C, D is looked for this many event_tol further on.
 _EXIT_PROBE = 4
+#: Illinois rounds that did not halve the bracket before bisection takes over.
+_MAX_SLOW_ROUNDS = 3
 #: Bound on location iterations (bisection alone needs ~log2(max_step/event_tol)).
 _MAX_LOCATE_ITERATIONS = 200
 
@@ -180,13 +182,16 @@ class Simulator:
         """Shrink ``[ta, tb]`` (psi < 0 at ta, >= 0 at tb) to ``event_tol``; return the right end."""
         tol = max(self.settings.event_tol, _TIME_ULPS * np.spacing(max(abs(ta), abs(tb), 1.0)))
         lo, f_lo, hi, f_hi, x_hi = 0.0, psi_a, tb - ta, psi_b, xb
-        last_side, widths = 0, [np.inf, np.inf]
+        last_side, widths, slow = 0, [np.inf, np.inf], 0
         for _ in range(_MAX_LOCATE_ITERATIONS):
             width = hi - lo
             if width <= tol:
                 break
             m = lo + width / 2
-            if f_hi != f_lo and np.isfinite(f_hi - f_lo) and width <= _BRACKET_SHRINK * widths[-2]:
+            slow += width > _BRACKET_SHRINK * widths[-2]
+            # kinks of min/max guards defeat regula falsi: after a few slow
+            # rounds, plain bisection (at most log2(max_step / event_tol) calls)
+            if slow < _MAX_SLOW_ROUNDS and f_hi != f_lo and np.isfinite(f_hi - f_lo) and width <= _BRACKET_SHRINK * widths[-2]:
                 # Illinois step, kept tol/2 inside the bracket (a zero at an end
                 # then closes the bracket in one more evaluation)
                 m = hi - f_hi * width / (f_hi - f_lo)
