@@ -282,7 +282,25 @@ class Simulator:
         params: Mapping[str, float] | Sequence[float] | None = None,
         throw: bool = False,
     ) -> HybridTrajectory:
-        """Simulate from ``x0`` over ``t_span``; see :func:`simulate`."""
+        """Simulate from ``x0`` over ``t_span`` with the compiled system.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (n_x,)
+            Initial state.
+        t_span : float or (float, float)
+            ``(t0, tf)``, or ``tf`` with ``t0 = 0``.
+        params : dict or array_like, optional
+            ``{name: value}`` overrides or a full parameter vector.
+        throw : bool, default False
+            Raise :class:`~hai_analysis.SimulationError` on any end other
+            than ``END_OF_HORIZON``.
+
+        Returns
+        -------
+        HybridTrajectory
+            See :func:`simulate`, which this method implements.
+        """
         x, t0, tf, p = self._inputs(x0, t_span, params)
         arc = _Arc(t0, x)
         cause, detail = TerminationCause.END_OF_HORIZON, ""

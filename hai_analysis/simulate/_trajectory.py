@@ -109,9 +109,17 @@ class HybridTrajectory:
 
     Examples
     --------
-    >>> from hai_analysis.simulate import simulate
-    >>> traj = simulate(ball, [1.0, 0.0], (0.0, 1.0))        # doctest: +SKIP
-    >>> traj.sample_count("bounce"), traj.state("h")[-1]       # doctest: +SKIP
+    Usually returned by :func:`~hai_analysis.simulate.simulate`; by hand, a
+    timer sampled once at ``t = 1``:
+
+    >>> traj = HybridTrajectory(
+    ...     t=[0, 1, 1, 2], j=[0, 0, 1, 1], x=[[0], [1], [0], [1]], y=[], state_names=("tau",),
+    ...     component_names=("sampler",), sample_component=[0], sample_t=[1.0], sample_j=[0],
+    ...     sample_x_before=[[1.0]], sample_x_after=[[0.0]])
+    >>> traj.sample_count("sampler"), traj.periodic_sample_count(0.5)
+    (1, 4)
+    >>> traj.to_pandas().shape
+    (4, 3)
     """
 
     t: np.ndarray
