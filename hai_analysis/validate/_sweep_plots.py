@@ -14,7 +14,7 @@ import numpy as np
 __all__ = ["plot_samples_saved", "plot_convergence", "SWEEP_STYLE"]
 
 #: Style of the sweep figures (applied with ``rc_context`` only).
-SWEEP_STYLE = {"axes.grid": False, "figure.figsize": (7.5, 3.6), "font.size": 9, "axes.titlesize": 10}
+SWEEP_STYLE = {"axes.grid": False, "figure.constrained_layout.use": True, "figure.figsize": (7.5, 3.6), "font.size": 9, "axes.titlesize": 10}
 #: At most this many tau tick labels on an axis.
 MAX_TICKS = 10
 #: Colour map of the heat map (fraction saved in ``[min, 1]``).
@@ -71,7 +71,7 @@ def plot_samples_saved(summary, ax=None) -> dict[str, Any]:
             axes[0].set_yticks(np.arange(len(missions)) + 0.5, missions)
             axes[0].set_xlabel("tau = tau_p = tau_c [s]")
             axes[0].set_ylabel("mission")
-            axes[0].set_title("samples saved vs periodic sampling at min(tau) (mean over commanders)")
+            axes[0].set_title("samples saved vs periodic at min(tau), mean over commanders")
         else:
             for a, m in zip(axes, missions):
                 sub = summary[summary["mission"] == m]
@@ -110,6 +110,7 @@ def plot_convergence(summary, ax=None) -> dict[str, Any]:
         mission and ``tau_p``.
     """
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
 
     with plt.rc_context({**SWEEP_STYLE, "axes.grid": True}):
         if ax is None:
@@ -128,6 +129,8 @@ def plot_convergence(summary, ax=None) -> dict[str, Any]:
                                 label=f"{label} (certified)")
                 certified.append(cl)
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.03, 1.03)
         ax.set_xlabel("tau = tau_p = tau_c [s]" if diagonal else "tau_c [s]")
         ax.set_ylabel("fraction of commanders converging")
