@@ -14,9 +14,12 @@ import numpy as np
 __all__ = ["plot_samples_saved", "plot_convergence", "SWEEP_STYLE"]
 
 #: Style of the sweep figures (applied with ``rc_context`` only).
-SWEEP_STYLE = {"axes.grid": False, "figure.constrained_layout.use": True, "figure.figsize": (7.5, 3.6), "font.size": 9, "axes.titlesize": 10}
+SWEEP_STYLE = {"axes.grid": False, "figure.constrained_layout.use": True, "figure.figsize": (7.5, 3.6),
+               "font.size": 9, "axes.titlesize": 10}
 #: At most this many tau tick labels on an axis.
 MAX_TICKS = 10
+#: Mantissas of the labelled ticks of a log tau axis.
+LOG_TICK_SUBS = (1.0, 2.0, 5.0)
 #: Colour map of the heat map (fraction saved in ``[min, 1]``).
 SAVED_CMAP = "viridis"
 
@@ -110,7 +113,7 @@ def plot_convergence(summary, ax=None) -> dict[str, Any]:
         mission and ``tau_p``.
     """
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import NullFormatter, ScalarFormatter
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
     with plt.rc_context({**SWEEP_STYLE, "axes.grid": True}):
         if ax is None:
@@ -129,6 +132,7 @@ def plot_convergence(summary, ax=None) -> dict[str, Any]:
                                 label=f"{label} (certified)")
                 certified.append(cl)
         ax.set_xscale("log")
+        ax.xaxis.set_major_locator(LogLocator(subs=LOG_TICK_SUBS))
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.03, 1.03)
