@@ -3,8 +3,11 @@
 Layers (lower never import higher): :mod:`~hai_analysis.blocks` (the five
 subsystems) -> :mod:`~hai_analysis.loop` (closed loop under two
 event-triggered samplers) -> :mod:`~hai_analysis.simulate` (compiled hybrid
-simulator) -> :mod:`~hai_analysis.library` (ready models) ->
-:mod:`~hai_analysis.reporting` (the paper's figures and numbers).
+simulator) -> :mod:`~hai_analysis.certify` -> :mod:`~hai_analysis.library`
+(ready models) -> :mod:`~hai_analysis.reporting` (the paper's figures and numbers).
+
+The simulator function is ``hai_analysis.simulate.simulate`` (the name
+``hai_analysis.simulate`` is the subpackage).
 """
 
 from ._errors import (
@@ -15,7 +18,7 @@ from ._errors import (
     SimulationError,
 )
 from .loop import ClosedLoop, assemble, check_assumptions, check_dwell_time
-from .simulate import HybridSystem, HybridTrajectory, SimulationSettings, TerminationCause, simulate
+from .simulate import HybridSystem, HybridTrajectory, SimulationSettings, TerminationCause
 
 __version__ = "0.1.0"
 
@@ -33,5 +36,4 @@ __all__ = [
     "assemble",
     "check_assumptions",
     "check_dwell_time",
-    "simulate",
 ]

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from hai_analysis import ModelDimensionError, simulate
+from hai_analysis import ModelDimensionError
+from hai_analysis.simulate import simulate
 from hai_analysis.loop import check_dwell_time
 
 from conftest import build_toy_loop

@@ -18,6 +18,8 @@ from ._status import CVXPY_STATUS_TABLE, CertificateStatus, Margin
 from ._tau import closed_form_tau, phi_ode_tau
 from ._tight import tight_feasible, tight_tau
 from ._verify import Check, VerificationReport, verify
+from ._sg_certificate import SmallGainCertificate
+from ._two_block import LinearBlock, UncertainInput, best_block, small_gain, solve_block
 
 __all__ = [
     "FORMAT_VERSION", "SCHEMA_PATH", "Certificate", "certify_linear", "emulation_data", "classic_loops",
@@ -25,4 +27,5 @@ __all__ = [
     "discretised_loop_matrix", "exact_periodic_limit", "LinearSmallGain", "check_sandwich",
     "CVXPY_STATUS_TABLE", "CertificateStatus", "Margin", "closed_form_tau", "phi_ode_tau",
     "tight_feasible", "tight_tau", "Check", "VerificationReport", "verify",
+    "SmallGainCertificate", "LinearBlock", "UncertainInput", "best_block", "small_gain", "solve_block",
 ]

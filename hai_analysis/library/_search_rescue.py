@@ -98,11 +98,15 @@ def search_and_rescue(config: SearchRescueConfig | None = None) -> ClosedLoop:
         return 0.5 * (1.0 - ca.tanh(ps["sigma_slope"] * (d - ps["sigma_range"])))
 
     # --- system controller and dynamics ---------------------------------------
-    t, X, R, E = ca.SX.sym("t"), ca.SX.sym("X", 2 * na), ca.SX.sym("R"), ca.SX.sym("E_a", 2)
+    feedforward = cfg.controller == "feedforward"
+    t, X, R = ca.SX.sym("t"), ca.SX.sym("X", 2 * na), ca.SX.sym("R")
+    E = ca.SX.sym("E_a", 4 if feedforward else 2)      # centre c(t) (and c'(t) for the feedforward controller)
     pos = ca.reshape(X, 2, na).T  # na x 2, row i = agent i
     centre = ps["amplitude"] * ca.vertcat(ca.sin(ps["omega_1"] * t), ca.sin(ps["omega_2"] * t))
-    ref = ca.repmat(E.T, na, 1) + R * direction
-    dX = ca.reshape((ps["k_p"] * (ref - pos)).T, 2 * na, 1)
+    env = ca.vertcat(centre, ca.jacobian(centre, t)) if feedforward else centre
+    ref = ca.repmat(E[:2].T, na, 1) + R * direction
+    u = ps["k_p"] * (ref - pos) + (ca.repmat(E[2:].T, na, 1) if feedforward else 0)
+    dX = ca.reshape(u.T, 2 * na, 1)
     detect = []
     for j in range(ns):
         dist = [ca.norm_2(pos[i, :].T - ca.DM(survivors[j])) for i in range(na)]
@@ -113,7 +117,7 @@ def search_and_rescue(config: SearchRescueConfig | None = None) -> ClosedLoop:
     Ya = ca.vertcat(*detect, cohesion)
     agent_names = [f"X{i + 1}_{ax}" for i in range(na) for ax in ("x", "y")]
     dynamics = SystemDynamics.define(
-        X, R, dX, Ya, E_a=E, env=centre, t=t, params=ps, state_names=agent_names,
+        X, R, dX, Ya, E_a=E, env=env, t=t, params=ps, state_names=agent_names,
         output_names=[f"Ya1_{j + 1}" for j in range(ns)] + ["Ya2"])
 
     # --- system status interface (sampler 1) -----------------------------------
@@ -145,7 +149,7 @@ def search_and_rescue(config: SearchRescueConfig | None = None) -> ClosedLoop:
 
     def residual(s):
         agents = ca.reshape(s.X, 2, na).T
-        refs = ca.repmat(s.E_a.T, na, 1) + s.R * direction
+        refs = ca.repmat(s.E_a[:2].T, na, 1) + s.R * direction
         return ca.norm_2(ca.sum1(agents - refs).T / na)
 
     def centroid(axis):

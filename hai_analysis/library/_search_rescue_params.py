@@ -88,6 +88,11 @@ class SearchRescueConfig:
         Swarm size ``n_a`` and number of survivors ``n_s`` (paper: 10, 10).
     reference_reading, status_reading, error_reading : str
         See the module docstring.
+    controller : {"proportional", "feedforward"}
+        The paper's ``X_i' = k_p (Xref_i - X_i)``, or the variant with a
+        model of the reference, ``X_i' = k_p (Xref_i - X_i) + c'(t)``, whose
+        tracking error itself converges (the paper's suggested fix of the
+        residual oscillation).
     survivor_seed : int
         Seed of the survivor layout.
     survivor_spread : float
@@ -124,6 +129,7 @@ class SearchRescueConfig:
     reference_reading: Literal["frequency", "typeset"] = "frequency"
     status_reading: Literal["found_fraction", "typeset"] = "found_fraction"
     error_reading: Literal["held", "state"] = "held"
+    controller: Literal["proportional", "feedforward"] = "proportional"
     survivor_seed: int = 1
     survivor_spread: float = 0.5
     survivor_window: float = 0.6
@@ -147,7 +153,8 @@ class SearchRescueConfig:
     def __post_init__(self) -> None:
         for name, allowed in (("reference_reading", ("frequency", "typeset")),
                               ("status_reading", ("found_fraction", "typeset")),
-                              ("error_reading", ("held", "state"))):
+                              ("error_reading", ("held", "state")),
+                              ("controller", ("proportional", "feedforward"))):
             if getattr(self, name) not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}; got {getattr(self, name)!r}")
         for name in ("n_agents", "n_survivors"):

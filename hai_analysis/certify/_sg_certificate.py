@@ -1,0 +1,164 @@
+"""The two-block small-gain certificate and its versioned JSON format.
+
+A :class:`SmallGainCertificate` records everything a reader needs to
+recheck the claim without the SDP solver: the model (a built-in model name
+with its settings and parameter values, never code) and its fingerprint,
+the manifold the offsets are taken from, the region and the bounds used on
+it, the reduced linear blocks, every Lyapunov matrix ``P_i(eta_k)``, the
+constants ``a_i``, ``beta_i``, multipliers, the gains ``chi_p``, ``chi_c``,
+``rho``, the trigger forms, ``tau_p*``, ``tau_c*``, the trade-off front, the
+solver and the recomputed margins.  A negative outcome is stored the same
+way, with ``status`` and ``reason`` (and a witness) instead of matrices.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .._atomic import atomic_write
+from .._errors import CertificateError
+from ._status import CertificateStatus, Margin
+
+__all__ = ["SmallGainCertificate", "SG_FORMAT_VERSION", "SG_KIND", "SG_REQUIRED_KEYS"]
+
+SG_FORMAT_VERSION = "1.0"
+SG_KIND = "two-block-small-gain"
+SG_REQUIRED_KEYS = ("format_version", "kind", "status", "reason", "model", "fingerprint", "manifold", "mode",
+                    "region", "tau_p_star", "tau_c_star", "blocks", "small_gain", "front", "residual_bound",
+                    "witness", "margins", "solver", "timings")
+
+
+def _plain(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    return v
+
+
+@dataclass(frozen=True)
+class SmallGainCertificate:
+    """Outcome of :func:`~hai_analysis.library.certify_search_and_rescue` (or any two-block search).
+
+    Attributes
+    ----------
+    status : CertificateStatus
+    reason : str
+        Which block and which condition decided the status.
+    model : dict
+        ``{"name", "settings", "parameters"}``: data that rebuilds the model.
+    fingerprint : str
+        SHA-256 of the compiled model (CasADi serialisation) and its parameters.
+    manifold : dict
+        ``{"kind", "label"}``: the set ``X*`` the certificate is relative to.
+    mode : {"design", "check"}
+    region : dict
+        ``{"radius", "norm", "hessian_bound", "min_distance", "sublevel"}`` where the
+        bounds hold and the estimate ``{U <= sublevel}`` of the region of attraction.
+    tau_p_star, tau_c_star : float or None
+        Certified minimum inter-sample times.
+    blocks : dict
+        Per block: ``F``, ``N``, ``J``, ``uncertain``, ``a``, ``beta``, ``P`` (grid), ``lambda``,
+        ``trigger`` (``Gamma``), ``tau``, ``state_names``.
+    small_gain : dict
+        ``c_p``, ``c_c``, ``rho``, ``product``.
+    front : list
+        ``[tau_p, tau_c_max]`` pairs of the trade-off front (may be empty).
+    residual_bound : dict
+        Ultimate bound on the tracking residual relative to the manifold.
+    witness : dict or None
+        Where a negative outcome's condition fails.
+    margins : tuple of Margin
+    solver, timings : dict
+    """
+
+    status: CertificateStatus
+    reason: str
+    model: dict
+    fingerprint: str
+    manifold: dict
+    mode: str
+    region: dict = field(default_factory=dict)
+    tau_p_star: float | None = None
+    tau_c_star: float | None = None
+    blocks: dict = field(default_factory=dict)
+    small_gain: dict = field(default_factory=dict)
+    front: list = field(default_factory=list)
+    residual_bound: dict = field(default_factory=dict)
+    witness: dict | None = None
+    margins: tuple[Margin, ...] = ()
+    solver: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+    format_version: str = SG_FORMAT_VERSION
+    kind: str = SG_KIND
+
+    @property
+    def certified(self) -> bool:
+        """Whether the status is CERTIFIED."""
+        return self.status is CertificateStatus.CERTIFIED
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (arrays as nested lists)."""
+        d = {k: _plain(v) for k, v in asdict(self).items() if k not in ("status", "margins")}
+        d["status"] = self.status.value
+        d["margins"] = [m.to_dict() for m in self.margins]
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SmallGainCertificate":
+        """Validate format version, kind and keys (clear :class:`CertificateError`), then build."""
+        if not isinstance(data, dict):
+            raise CertificateError("a certificate must be a JSON object")
+        if data.get("kind") != SG_KIND:
+            raise CertificateError(f"kind {data.get('kind')!r} is not {SG_KIND!r}")
+        if data.get("format_version") != SG_FORMAT_VERSION:
+            raise CertificateError(f"format_version {data.get('format_version')!r} is not supported "
+                                   f"(expected {SG_FORMAT_VERSION!r})")
+        missing = [k for k in SG_REQUIRED_KEYS if k not in data]
+        if missing:
+            raise CertificateError(f"certificate lacks required key(s) {missing}")
+        unknown = set(data) - set(SG_REQUIRED_KEYS)
+        if unknown:
+            raise CertificateError(f"unknown key(s) {sorted(unknown)} in certificate")
+        try:
+            status = CertificateStatus(data["status"])
+            margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CertificateError(f"bad status or margins: {exc}") from None
+        kw = {k: data[k] for k in SG_REQUIRED_KEYS if k not in ("status", "margins")}
+        return cls(status=status, margins=margins, **kw)
+
+    def save(self, path: str | Path) -> Path:
+        """Write JSON atomically."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
+        return atomic_write(path, lambda fh: fh.write(text), binary=False)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SmallGainCertificate":
+        """Read and validate a certificate file."""
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise CertificateError(f"{path}: cannot read a JSON certificate ({exc})") from None
+        return cls.from_dict(data)
+
+    def summary(self) -> str:
+        """Short human-readable statement of the claim (or of why there is none)."""
+        head = f"{self.model.get('name')}: {self.status.value} relative to {self.manifold.get('label')}"
+        if not self.certified:
+            return f"{head}\n  reason: {self.reason}"
+        rb = self.residual_bound.get("bound")
+        return (f"{head}\n  tau_p* = {self.tau_p_star:.4g} s, tau_c* = {self.tau_c_star:.4g} s "
+                f"(mode {self.mode}); small gain c_p c_c = {self.small_gain['product']:.4g} < 1\n"
+                f"  region |x_p| <= {self.region['radius']:g} km, attraction estimate U <= {self.region['sublevel']:.4g}\n"
+                f"  ultimate tracking-residual bound {rb:.4g} km")
