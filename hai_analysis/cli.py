@@ -167,5 +167,11 @@ def paper(out_dir, as_json):
     _emit(data, as_json, f"{report}\nwrote {len(figures)} figures and report.json to {out_dir}")
 
 
+from ._cli_certify import register as _register_certify  # noqa: E402
+from ._cli_validate import register as _register_validate  # noqa: E402
+
+_register_certify(main)
+_register_validate(main)
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -82,3 +82,59 @@ def test_check_assumptions_json(runner):
 def test_models_lists_parameters(runner):
     res = runner.invoke(main, ["models"])
     assert res.exit_code == 0 and "k_p = 4" in res.output and "reference_reading" in res.output
+
+
+CERTS = __import__("pathlib").Path(__file__).resolve().parent.parent / "certificates"
+
+
+def test_verify_stored_certificate_and_reject_edited(runner, tmp_path):
+    good = CERTS / "search_and_rescue" / "forced.json"
+    res = runner.invoke(main, ["verify", str(good), "search_and_rescue", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["accepted"]
+    data = json.loads(good.read_text())
+    data["blocks"]["plant"]["beta"] *= 0.5
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    res = runner.invoke(main, ["verify", str(bad), "search_and_rescue"])
+    assert res.exit_code == 1 and "rejected" in res.output and "matrix inequalities" in res.output
+
+
+def test_certify_requested_tau_and_refusal(runner, tmp_path):
+    out = tmp_path / "c.json"
+    res = runner.invoke(main, ["certify", "search_and_rescue", "--tau-p", "0.2", "--tau-c", "0.5", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.is_file() and "tau_p* = 0.2" in res.output
+    res = runner.invoke(main, ["certify", "search_and_rescue", "--manifold", "reference", "--json"])
+    assert res.exit_code == 1
+    assert json.loads(res.output)["status"] == "not_certified"
+
+
+def test_certify_linear_loop_file(runner, tmp_path):
+    f = tmp_path / "loop.toml"
+    f.write_text('name = "tabuada"\nA = [[0, 1], [-2, 3]]\nB = [[0], [1]]\nK = [[1, -4]]\n')
+    res = runner.invoke(main, ["certify", str(f), "--method", "closed-form", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["tau_star"] == pytest.approx(0.16186, abs=1e-4)
+    res = runner.invoke(main, ["tau-bounds", str(f), "--method", "closed-form", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["exact_periodic_limit"] == pytest.approx(0.5949, abs=1e-3)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["certify", "nope"], "unknown model 'nope'"),
+    (["certify", "missing.toml"], "does not exist"),
+    (["certify", "search_and_rescue", "--tau", "1", "--tau-p", "1"], "either --tau"),
+    (["certify", "search_and_rescue", "--tau-p", "1"], "give both"),
+    (["certify", "search_and_rescue", "--tau", "-1"], "positive"),
+])
+def test_certify_bad_input(runner, args, message):
+    res = runner.invoke(main, args)
+    assert res.exit_code == 2 and message in res.output
+
+
+def test_bad_sweep_spec_exits_2(runner, tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text('[model]\nname = "search_and_rescue"\n[sweep]\nmissions = ["Z"]\n')
+    res = runner.invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "error:" in res.output

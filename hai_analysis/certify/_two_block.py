@@ -142,7 +142,7 @@ class BlockSolution:
         return float(self.beta / (self.a * self.mu)) if self.beta is not None else np.inf
 
 
-def _flow_matrix(block: LinearBlock, Q, dP, a, beta, lam):
+def lmi_flow_matrix(block: LinearBlock, Q, dP, a, beta, lam):
     """The flow LMI matrix at one grid end (numpy or cvxpy expressions)."""
     n, m = block.n, block.n_other
     k = len(block.uncertain)
@@ -168,7 +168,7 @@ def block_margins(block: LinearBlock, P, tau: float, a: float, beta: float, lam)
     for k in range(N):
         dP = (P[k + 1] - P[k]) / h
         for end, Q in (("start", P[k]), ("end", P[k + 1])):
-            out.append(margin_of(f"{block.name}: flow segment {k} {end}", -_flow_matrix(block, Q, dP, a, beta, lam)))
+            out.append(margin_of(f"{block.name}: flow segment {k} {end}", -lmi_flow_matrix(block, Q, dP, a, beta, lam)))
     J = block.J
     for k in range(1, N + 1):
         out.append(margin_of(f"{block.name}: jump at eta_{k}", P[k] - J.T @ P[0] @ J))
@@ -178,7 +178,7 @@ def block_margins(block: LinearBlock, P, tau: float, a: float, beta: float, lam)
 
 def trigger_form(block: LinearBlock, P_tau: np.ndarray, a: float, beta: float, lam) -> np.ndarray:
     """``Gamma``: the sampler fires (after ``tau``) when ``xi' Gamma xi >= 0`` (Schur complement)."""
-    M = _flow_matrix(block, P_tau, np.zeros_like(P_tau), a, beta, lam)
+    M = lmi_flow_matrix(block, P_tau, np.zeros_like(P_tau), a, beta, lam)
     n = block.n
     M11, M12, M22 = M[:n, :n], M[:n, n:], M[n:, n:]
     return M11 - M12 @ np.linalg.solve(M22, M12.T)
@@ -201,7 +201,7 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
     for k in range(N):
         dP = (P[k + 1] - P[k]) / h
         for Q in (P[k], P[k + 1]):
-            M = _flow_matrix(block, Q, dP, a, beta, lam)
+            M = lmi_flow_matrix(block, Q, dP, a, beta, lam)
             cons.append(0.5 * (M + M.T) << -FLOW_MARGIN * np.eye(size))
     for k in range(1, N + 1):
         jm = P[k] - block.J.T @ P[0] @ block.J

@@ -147,6 +147,10 @@ def search_and_rescue(config: SearchRescueConfig | None = None) -> ClosedLoop:
         V=lambda s: (s.Yc[0] - s.params["commander_target"]) ** 2 + s.params["v_error_weight"] * s.e_u[0] ** 2,
         W=lambda e: ps["w_error_weight"] * e[0] ** 2, tau="tau_c", name="commander")
 
+    if cfg.trigger == "periodic":   # V = W = 0: D_i = {eta_i >= tau_i}, a sample every tau_i
+        plant_rule = TriggerRule(lambda s: ca.SX(0), lambda e: ca.SX(0), tau="tau_p", name="plant")
+        commander_rule = TriggerRule(lambda s: ca.SX(0), lambda e: ca.SX(0), tau="tau_c", name="commander")
+
     def residual(s):
         agents = ca.reshape(s.X, 2, na).T
         refs = ca.repmat(s.E_a[:2].T, na, 1) + s.R * direction

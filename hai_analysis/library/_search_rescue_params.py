@@ -93,6 +93,10 @@ class SearchRescueConfig:
         model of the reference, ``X_i' = k_p (Xref_i - X_i) + c'(t)``, whose
         tracking error itself converges (the paper's suggested fix of the
         residual oscillation).
+    trigger : {"paper", "periodic"}
+        The paper's trigger functions ``V_i <= W_i``, or ``V_i = W_i = 0`` so that
+        each sampler samples exactly every ``tau_i`` (periodic sampling, one of
+        the behaviours a certificate with ``tau_i <= tau_i*`` covers).
     survivor_seed : int
         Seed of the survivor layout.
     survivor_spread : float
@@ -130,6 +134,7 @@ class SearchRescueConfig:
     status_reading: Literal["found_fraction", "typeset"] = "found_fraction"
     error_reading: Literal["held", "state"] = "held"
     controller: Literal["proportional", "feedforward"] = "proportional"
+    trigger: Literal["paper", "periodic"] = "paper"
     survivor_seed: int = 1
     survivor_spread: float = 0.5
     survivor_window: float = 0.6
@@ -154,7 +159,8 @@ class SearchRescueConfig:
         for name, allowed in (("reference_reading", ("frequency", "typeset")),
                               ("status_reading", ("found_fraction", "typeset")),
                               ("error_reading", ("held", "state")),
-                              ("controller", ("proportional", "feedforward"))):
+                              ("controller", ("proportional", "feedforward")),
+                              ("trigger", ("paper", "periodic"))):
             if getattr(self, name) not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}; got {getattr(self, name)!r}")
         for name in ("n_agents", "n_survivors"):

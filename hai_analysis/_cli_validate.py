@@ -1,0 +1,95 @@
+"""Command line, validation part: ``sweep`` and ``boundary``.
+
+Exit codes: 0 success, 2 bad input (a message names the problem and the fix).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from ._errors import HaiError
+
+EXIT_BAD_INPUT = 2
+
+
+def _fail(exc: Exception) -> None:
+    click.echo(f"error: {exc}", err=True)
+    sys.exit(EXIT_BAD_INPUT)
+
+
+def register(main: click.Group) -> None:
+    """Add the validation commands to the CLI group ``main``."""
+
+    @main.command()
+    @click.argument("spec", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+    @click.option("--scheduler", default=None, metavar="ADDRESS",
+                  help="Address of an existing Dask scheduler (tcp://host:port); default: a local cluster.")
+    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/sweep"),
+                  show_default=True, help="Folder for runs.parquet, spec.json and the resumable part files.")
+    @click.option("--no-progress", is_flag=True, help="Do not show the progress bar.")
+    @click.option("--json", "as_json", is_flag=True, help="Print the summary table as JSON.")
+    def sweep(spec, scheduler, out_dir, no_progress, as_json):
+        """Run the sweep described by the TOML file SPEC (resumes an interrupted run in --out)."""
+        from .validate import SweepSpec, run_sweep
+
+        try:
+            parsed = SweepSpec.from_toml(spec)
+        except (HaiError, ValueError) as exc:
+            _fail(exc)
+        result = run_sweep(parsed, out_dir, scheduler=scheduler, progress=not no_progress)
+        summary = result.summary()
+        if as_json:
+            click.echo(summary.to_json(orient="records", indent=1))
+        else:
+            click.echo(summary.to_string())
+            click.echo(f"{len(result.table)} runs in {out_dir / 'runs.parquet'}")
+
+    @main.command()
+    @click.option("--model", default="search_and_rescue", show_default=True, help="Built-in model.")
+    @click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE", help="Parameter or setting override.")
+    @click.option("--mission", "missions", multiple=True, help="Missions whose initial states are used (default all).")
+    @click.option("--sampler", type=click.Choice(["both", "plant", "commander"]), default="both", show_default=True,
+                  help="Which tau is varied (both: tau_p = tau_c).")
+    @click.option("--tau-lo", type=float, default=0.1, show_default=True, help="Lower end of the search [s].")
+    @click.option("--tau-hi", type=float, default=20.0, show_default=True, help="Upper end of the search [s].")
+    @click.option("--tol", type=float, default=0.05, show_default=True, help="Bisection resolution [s].")
+    @click.option("--horizon", type=float, default=40.0, show_default=True, help="Simulated time per run [s].")
+    @click.option("--certified-tau", type=float, default=None, help="Certified tau* for the conservatism ratio.")
+    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/boundary"),
+                  show_default=True, help="Folder for boundary.csv and boundary.png.")
+    @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+    def boundary(model, overrides, missions, sampler, tau_lo, tau_hi, tol, horizon, certified_tau, out_dir, as_json):
+        """Empirical stability boundary: the largest tau at which simulations still converge."""
+        from ._atomic import atomic_write
+        from .library import parse_overrides, resolve_model
+        from .validate import empirical_boundary
+
+        try:
+            if not 0 < tau_lo < tau_hi:
+                raise click.UsageError(f"need 0 < --tau-lo < --tau-hi; got {tau_lo}, {tau_hi}")
+            spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
+            chosen = [m.upper() for m in missions] or list(spec.missions)
+            unknown = set(chosen) - set(spec.missions)
+            if unknown:
+                raise click.UsageError(f"unknown mission(s) {sorted(unknown)}; {model} has {', '.join(spec.missions)}")
+        except (HaiError, ValueError) as exc:
+            _fail(exc)
+        res = empirical_boundary(loop, chosen, sampler=sampler, params=params, tau_lo=tau_lo, tau_hi=tau_hi, tol=tol,
+                                 horizon=horizon, certified_tau=certified_tau)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        table = res.to_pandas()
+        atomic_write(out_dir / "boundary.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        fig = res.plot()["axes"].figure
+        atomic_write(out_dir / "boundary.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
+        data = {"tau": res.tau, "bracket": list(res.bracket), "monotone": res.monotone, "status": res.status,
+                "certified_tau": certified_tau, "conservatism_ratio": res.conservatism_ratio}
+        text = (f"empirical boundary tau = {res.tau} s (bracket {res.bracket}); {res.status}"
+                + (f"; conservatism ratio tau_emp / tau* = {res.conservatism_ratio:.3g}" if certified_tau else ""))
+        click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
