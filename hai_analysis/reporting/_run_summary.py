@@ -16,14 +16,12 @@ import numpy as np
 
 from .._atomic import atomic_write
 from ..loop import ClosedLoop, check_dwell_time
+from ._paper_measures import CONVERGENCE_TOL
+from ._paper_measures import RESIDUAL_TRANSIENT_END as RESIDUAL_FROM
 from ..simulate import HybridTrajectory
 
 __all__ = ["run_summary", "run_figures", "atomic_write_text", "RESIDUAL_FROM", "CONVERGENCE_TOL"]
 
-#: Start of the residual band (the paper: the residual decays until 0.4 s).
-RESIDUAL_FROM = 0.4
-#: Distance of (P, T) from A_c below which q_c counts as converged.
-CONVERGENCE_TOL = 0.01
 #: Figure resolution (dots per inch).
 FIGURE_DPI = 120
 
@@ -76,7 +74,7 @@ def run_summary(loop: ClosedLoop, traj: HybridTrajectory, params: np.ndarray, *,
                        "initial_margin": dwell.initial_margin, "pairwise_margin": dwell.worst_margin},
     }
     if model == "search_and_rescue":
-        from ._paper_runs import commander_equilibrium
+        from ..library import commander_equilibrium
 
         res, t = traj.output("residual"), traj.t
         after = t >= RESIDUAL_FROM
