@@ -75,7 +75,12 @@ class UncertainInput:
 
 @dataclass(frozen=True)
 class LinearBlock:
-    """One block: flow ``F``, coupling ``N`` from the other block, reset ``J`` (diagonal 0/1)."""
+    """One block: flow ``F``, coupling ``N`` from the other block, reset ``J`` (diagonal 0/1).
+
+    ``decoupled`` lists states whose off-diagonal entries in every ``P_k`` are
+    forced to zero (e.g. a representative of an isotropic, decoupled mode,
+    so that the lifted Lyapunov function is the same in every such direction).
+    """
 
     name: str
     F: np.ndarray
@@ -83,6 +88,7 @@ class LinearBlock:
     J: np.ndarray
     state_names: tuple[str, ...]
     uncertain: tuple[UncertainInput, ...] = ()
+    decoupled: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         n = self.F.shape[0]
@@ -197,6 +203,9 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
     r = block.reset
     cons = [P[0][np.ix_(~r, r)] == 0] if r.any() and (~r).any() else []
     cons += [Pk >> (1.0 + PD_MARGIN) * eye for Pk in P]
+    for i in block.decoupled:
+        others = [j for j in range(n) if j != i]
+        cons += [Pk[i, others] == 0 for Pk in P]
     size = n + block.n_other + len(lam)
     for k in range(N):
         dP = (P[k + 1] - P[k]) / h
@@ -218,6 +227,10 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
         if k == 0 and r.any() and (~r).any():
             M[np.ix_(~r, r)] = 0.0
             M[np.ix_(r, ~r)] = 0.0
+        for i in block.decoupled:        # structural zeros, exact by construction
+            diag = M[i, i]
+            M[i, :], M[:, i] = 0.0, 0.0
+            M[i, i] = diag
         Pv.append(M)
     lam_v = tuple(float(max(x.value, 0.0)) for x in lam)
     b = float(beta.value)

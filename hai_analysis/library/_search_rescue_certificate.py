@@ -121,7 +121,7 @@ def example_blocks(config: SearchRescueConfig, manifold_kind: str, params, regio
     Ep = np.zeros((3, 1))
     Ep[2, 0] = 1.0
     plant = LinearBlock("plant", Ar[:3, :3], Ar[:3, 3:], np.diag([1.0, 1.0, 0.0]), ("rho", "s_perp", "e_m_cohesion"),
-                        (UncertainInput("gradient remainder", Ep, Ar[:2, :], H * r),))
+                        (UncertainInput("gradient remainder", Ep, Ar[:2, :], H * r),), decoupled=(1,))
     # commander: P' reads c(X) - c*  ->  remainder w_c (c - c* - grad c* . x_p), |.| <= (H r / 2) |x_p|
     Ec = np.zeros((n_c, 1))
     Ec[0, 0] = Ar[3, 2]
@@ -135,7 +135,8 @@ def example_blocks(config: SearchRescueConfig, manifold_kind: str, params, regio
 
 
 def _block_record(sol, block, tau_star) -> dict:
-    return {"state_names": list(block.state_names), "F": block.F, "N": block.N, "J": block.J,
+    return {"state_names": list(block.state_names), "decoupled": list(block.decoupled),
+            "F": block.F, "N": block.N, "J": block.J,
             "uncertain": [{"name": u.name, "E": u.E, "G": u.G, "delta": u.delta} for u in block.uncertain],
             "tau": tau_star, "a": sol.a, "beta": sol.beta, "P": list(sol.P), "lambda": list(sol.lam),
             "trigger": trigger_form(block, sol.P[-1], sol.a, sol.beta, sol.lam), "mu": sol.mu, "nu": sol.nu}

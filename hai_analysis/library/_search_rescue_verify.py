@@ -63,7 +63,8 @@ def _block_from(record: dict, name: str) -> LinearBlock:
     unc = tuple(UncertainInput(u["name"], np.asarray(u["E"], float), np.asarray(u["G"], float), float(u["delta"]))
                 for u in record["uncertain"])
     return LinearBlock(name, np.asarray(record["F"], float), np.asarray(record["N"], float),
-                       np.asarray(record["J"], float), tuple(record["state_names"]), unc)
+                       np.asarray(record["J"], float), tuple(record["state_names"]), unc,
+                       tuple(record.get("decoupled", ())))
 
 
 def _close(a, b) -> bool:
@@ -173,6 +174,10 @@ def verify_search_and_rescue(cert: SmallGainCertificate, *, seed: int = 0) -> Ve
                             "F, N, J and uncertainty bounds recomputed by CasADi Jacobians agree" if same
                             else "stored block matrices differ from those of the model", None))
         P = [np.asarray(M, float) for M in rec["P"]]
+        for i in block.decoupled:
+            off = max(float(np.max(np.abs(np.delete(Pk[i], i)))) for Pk in P)
+            checks.append(_check(f"{name}: decoupled state {block.state_names[i]} has no cross terms in P", off == 0.0,
+                                 f"largest off-diagonal entry {off:.3g} (must be exactly 0 for the isotropic lift)"))
         margins = block_margins(block, P, float(rec["tau"]), float(rec["a"]), float(rec["beta"]), rec["lambda"])
         bad = [m for m in margins if not m.ok]
         checks.append(_check(f"{name}: matrix inequalities (eigenvalues)", not bad,
