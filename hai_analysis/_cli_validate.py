@@ -49,6 +49,59 @@ def register(main: click.Group) -> None:
             click.echo(f"{len(result.table)} runs in {out_dir / 'runs.parquet'}")
 
     @main.command()
+    @click.argument("cert", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+    @click.argument("model")
+    @click.option("--runs", type=click.IntRange(1, 10 ** 6), default=1000, show_default=True, help="Number of arcs.")
+    @click.option("--seed", type=int, default=0, show_default=True, help="Seed of initial states and periods.")
+    @click.option("--horizon", type=float, default=8.0, show_default=True, help="Simulated time per arc [s].")
+    @click.option("--falsify", "budget", type=click.IntRange(0, 10 ** 5), default=40, show_default=True,
+                  help="Simulations spent by the falsification search (0: none).")
+    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+                  help="Folder for arcs.csv, validation.json and U.png.")
+    @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json):
+        """Hold the certificate CERT of MODEL against simulated arcs, then try to falsify it."""
+        from ._atomic import atomic_write
+        from .certify import SmallGainCertificate
+        from .validate import falsify_certificate, validate_certificate
+
+        try:
+            if model != "search_and_rescue":
+                raise click.UsageError(f"validation is implemented for the built-in search_and_rescue model; got {model!r}")
+            if not horizon > 0:
+                raise click.UsageError(f"--horizon must be positive; got {horizon}")
+            c = SmallGainCertificate.load(cert)
+            if c.model.get("name") != model:
+                raise click.UsageError(f"{cert} is a certificate of {c.model.get('name')!r}, not of {model!r}")
+            report = validate_certificate(c, runs=runs, seed=seed, horizon=horizon)
+        except (HaiError, ValueError) as exc:
+            _fail(exc)
+        data = report.to_dict()
+        if budget:
+            data["falsification"] = falsify_certificate(c, budget=budget, seed=seed, horizon=horizon)
+            if not data["falsification"]["broken"]:
+                data["falsification"].pop("z0", None)     # the witness state matters only when broken
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            table = report.to_pandas()
+            atomic_write(out_dir / "arcs.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
+            atomic_write(out_dir / "validation.json", lambda fh: fh.write(json.dumps(data, indent=1, default=float)),
+                         binary=False)
+            import matplotlib
+
+            matplotlib.use("Agg", force=False)
+            fig = report.plot()["axes"].figure
+            atomic_write(out_dir / "U.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
+        text = report.summary()
+        if budget:
+            f = data["falsification"]
+            text += (f"\nfalsification ({f['evaluations']} simulations): best violation {f['violation']:.3e} "
+                     f"({'BROKEN' if f['broken'] else 'not broken'})")
+        click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+        if not report.passed or (budget and data["falsification"]["broken"]):
+            sys.exit(1)
+
+    @main.command()
     @click.option("--model", default="search_and_rescue", show_default=True, help="Built-in model.")
     @click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE", help="Parameter or setting override.")
     @click.option("--mission", "missions", multiple=True, help="Missions whose initial states are used (default all).")

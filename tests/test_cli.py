@@ -138,3 +138,15 @@ def test_bad_sweep_spec_exits_2(runner, tmp_path):
     spec.write_text('[model]\nname = "search_and_rescue"\n[sweep]\nmissions = ["Z"]\n')
     res = runner.invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and "error:" in res.output
+
+
+def test_validate_command(runner, tmp_path):
+    cert = CERTS / "search_and_rescue" / "forced.json"
+    res = runner.invoke(main, ["validate", str(cert), "search_and_rescue", "--runs", "3", "--falsify", "2",
+                               "--out", str(tmp_path), "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert data["passed"] and data["arcs"] == 3 and not data["falsification"]["broken"]
+    assert (tmp_path / "arcs.csv").is_file() and (tmp_path / "U.png").is_file()
+    res = runner.invoke(main, ["validate", str(CERTS / "search_and_rescue" / "reference.json"), "search_and_rescue"])
+    assert res.exit_code == 2 and "only a certified certificate" in res.output

@@ -66,7 +66,7 @@ def _parameter_set(cfg: SearchRescueConfig) -> ParameterSet:
     ])
 
 
-def search_and_rescue(config: SearchRescueConfig | None = None) -> ClosedLoop:
+def search_and_rescue(config: SearchRescueConfig | None = None, *, triggers=None) -> ClosedLoop:
     """Build the paper's search-and-rescue closed loop.
 
     Parameters
@@ -74,6 +74,10 @@ def search_and_rescue(config: SearchRescueConfig | None = None) -> ClosedLoop:
     config : SearchRescueConfig, optional
         Structure, readings and default parameter values; the paper's
         defaults when omitted.
+    triggers : callable, optional
+        ``triggers(params) -> (plant_rule, commander_rule)``: replace the
+        trigger rules (e.g. a certificate's design-mode triggers); ``params``
+        is the model's :class:`~hai_analysis.blocks.ParameterSet`.
 
     Returns
     -------
@@ -150,6 +154,9 @@ def search_and_rescue(config: SearchRescueConfig | None = None) -> ClosedLoop:
     if cfg.trigger == "periodic":   # V = W = 0: D_i = {eta_i >= tau_i}, a sample every tau_i
         plant_rule = TriggerRule(lambda s: ca.SX(0), lambda e: ca.SX(0), tau="tau_p", name="plant")
         commander_rule = TriggerRule(lambda s: ca.SX(0), lambda e: ca.SX(0), tau="tau_c", name="commander")
+
+    if triggers is not None:
+        plant_rule, commander_rule = triggers(ps)
 
     def residual(s):
         agents = ca.reshape(s.X, 2, na).T

@@ -16,13 +16,21 @@ from ._boundary import (
     empirical_boundary,
     norm_decays,
 )
+from ._cert_validation import PATTERNS, U_TOL, falsify_certificate, validate_certificate
 from ._sweep import DEFAULT_LOCAL_MODE, LOCAL_MODES, run_sweep
+from ._validation_report import ArcResult, ValidationReport
 from ._sweep_plots import plot_convergence, plot_samples_saved
 from ._sweep_result import SweepResult
 from ._sweep_runs import COLUMNS, settle_time
 from ._sweep_spec import DISTRIBUTIONS, Distribution, SweepSpec, SweepSpecError
 
 __all__ = [
+    "PATTERNS",
+    "U_TOL",
+    "ArcResult",
+    "ValidationReport",
+    "falsify_certificate",
+    "validate_certificate",
     "BOUNDARY_GRID_POINTS",
     "COMMANDER_TOL",
     "DECAY_FRACTION",

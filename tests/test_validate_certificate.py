@@ -1,0 +1,72 @@
+"""Validation of the shipped certificates on simulated arcs, and wrong certificates caught."""
+
+import dataclasses
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import pytest
+
+from hai_analysis import ParameterError
+from hai_analysis.certify import SmallGainCertificate
+from hai_analysis.validate import validate_certificate
+from hai_analysis.validate import falsify_certificate
+
+matplotlib.use("Agg")
+STORED = Path(__file__).resolve().parent.parent / "certificates" / "search_and_rescue"
+ARCS_IN_TESTS = 24   # the documented full run uses 1000 arcs per certificate (README)
+
+
+@pytest.fixture(scope="module")
+def forced():
+    return SmallGainCertificate.load(STORED / "forced.json")
+
+
+@pytest.mark.parametrize("name", ["forced.json", "feedforward_reference.json"])
+def test_shipped_certificates_pass_on_arcs(name):
+    """U non-increasing on flows and at jumps, U(t) <= U(0) e^{-kappa t}, sandwich, region, dwell time:
+    on every arc, for the trigger, periodic and random-period patterns and both jump orders."""
+    cert = SmallGainCertificate.load(STORED / name)
+    rep = validate_certificate(cert, runs=ARCS_IN_TESTS, seed=3)
+    assert rep.passed, rep.summary()
+    counts = rep.counts()
+    assert all(v["passed"] == ARCS_IN_TESTS for v in counts.values())
+    assert {a.pattern for a in rep.arcs} == {"trigger", "periodic", "random"}
+    assert {a.jump_order for a in rep.arcs} == {"plant-first", "commander-first"}
+    assert rep.decrease_rates()["slowest"] <= -rep.kappa + 1e-9
+    df = rep.to_pandas()
+    assert len(df) == ARCS_IN_TESTS and {"margin_flow", "failed_rate"} <= set(df.columns)
+    assert rep.plot()["arcs"]
+
+
+def test_tau_above_the_boundary_is_caught_with_witness(forced):
+    """tau* = 3 s lies above the empirical boundary (about 1.2-1.6 s): U increases along flows."""
+    bad = dataclasses.replace(forced, tau_p_star=3.0, tau_c_star=3.0)
+    rep = validate_certificate(bad, runs=6, seed=0, patterns=("periodic", "random"))
+    assert not rep.passed
+    fail = rep.failures()[0]
+    assert fail["check"] == "flow" and len(fail["z"]) == 47 and fail["t"] > 0
+    assert falsify_certificate(bad, budget=8)["broken"]
+
+
+@pytest.mark.parametrize("block, entry, factor", [("commander", (2, 2), 0.2), ("plant", (0, 0), 5.0)])
+def test_edited_matrix_with_unchanged_fingerprint_is_caught(forced, block, entry, factor):
+    """The model fingerprint stays valid (only P changed); simulation shows U is not a Lyapunov function."""
+    P = [np.array(M) for M in forced.blocks[block]["P"]]
+    for M in P:
+        M[entry] *= factor
+    bad = dataclasses.replace(forced, blocks={**forced.blocks, block: {**forced.blocks[block], "P": P}})
+    assert bad.fingerprint == forced.fingerprint
+    rep = validate_certificate(bad, runs=6, seed=0)
+    assert not rep.passed and rep.failures()
+
+
+def test_falsification_reports_best_attempt(forced):
+    res = falsify_certificate(forced, budget=6, seed=1)
+    assert not res["broken"] and res["evaluations"] == 6
+    assert 0 < res["tau_p"] <= forced.tau_p_star and len(res["z0"]) == 47
+
+
+def test_negative_certificate_cannot_be_validated():
+    with pytest.raises(ParameterError, match="only a certified certificate"):
+        validate_certificate(SmallGainCertificate.load(STORED / "reference.json"), runs=1)
