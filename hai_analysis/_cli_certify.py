@@ -100,11 +100,11 @@ def register(main: click.Group) -> None:
                 text = cert.summary()
             else:
                 raise click.UsageError(f"unknown model {model!r}: give 'search_and_rescue' or a .json/.toml loop file")
-        except (HaiError, ValueError) as exc:
+            if out is not None:
+                cert.save(out)
+                text += f"\nwrote {out}"
+        except (HaiError, ValueError, OSError) as exc:
             _fail(exc)
-        if out is not None:
-            cert.save(out)
-            text += f"\nwrote {out}"
         _emit(cert.to_dict(), as_json, text)
         if not cert.certified:
             sys.exit(EXIT_NEGATIVE)
@@ -154,7 +154,13 @@ def register(main: click.Group) -> None:
         from .certify import verify as verify_linear
 
         try:
-            kind = json.loads(cert.read_text(encoding="utf-8")).get("kind")
+            try:
+                raw = json.loads(cert.read_text(encoding="utf-8"))
+            except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+                raise click.UsageError(f"{cert} is not a JSON certificate ({exc})") from None
+            if not isinstance(raw, dict):
+                raise click.UsageError(f"{cert} is not a certificate (a JSON object is expected)")
+            kind = raw.get("kind")
             if _is_file_model(model):
                 report = verify_linear(Certificate.load(cert), _linear(model))
             elif model == "search_and_rescue":
@@ -170,11 +176,10 @@ def register(main: click.Group) -> None:
         data = {"accepted": report.accepted, "checks": [{"name": c.name, "passed": c.passed, "detail": c.detail,
                                                           "witness": c.witness} for c in report.checks]}
         text = report.message()
-        if kind == "two-block-small-gain":
-            status = json.loads(cert.read_text(encoding="utf-8")).get("status")
-            if status != "certified":
-                text += f" (the file records a negative outcome, '{status}': it proves nothing about stability)"
-        data["certificate_status"] = json.loads(cert.read_text(encoding="utf-8")).get("status")
+        status = raw.get("status")
+        if kind == "two-block-small-gain" and status != "certified":
+            text += f" (the file records a negative outcome, '{status}': it proves nothing about stability)"
+        data["certificate_status"] = status
         _emit(data, as_json, text)
         if not report.accepted:
             sys.exit(EXIT_NEGATIVE)

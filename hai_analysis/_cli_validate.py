@@ -38,9 +38,9 @@ def register(main: click.Group) -> None:
 
         try:
             parsed = SweepSpec.from_toml(spec)
-        except (HaiError, ValueError) as exc:
+            result = run_sweep(parsed, out_dir, scheduler=scheduler, progress=not no_progress)
+        except (HaiError, ValueError, OSError) as exc:
             _fail(exc)
-        result = run_sweep(parsed, out_dir, scheduler=scheduler, progress=not no_progress)
         summary = result.summary()
         if as_json:
             click.echo(summary.to_json(orient="records", indent=1))
@@ -74,13 +74,13 @@ def register(main: click.Group) -> None:
             if c.model.get("name") != model:
                 raise click.UsageError(f"{cert} is a certificate of {c.model.get('name')!r}, not of {model!r}")
             report = validate_certificate(c, runs=runs, seed=seed, horizon=horizon)
+            data = report.to_dict()
+            if budget:
+                data["falsification"] = falsify_certificate(c, budget=budget, seed=seed, horizon=horizon)
+                if not data["falsification"]["broken"]:
+                    data["falsification"].pop("z0", None)     # the witness state matters only when broken
         except (HaiError, ValueError) as exc:
             _fail(exc)
-        data = report.to_dict()
-        if budget:
-            data["falsification"] = falsify_certificate(c, budget=budget, seed=seed, horizon=horizon)
-            if not data["falsification"]["broken"]:
-                data["falsification"].pop("z0", None)     # the witness state matters only when broken
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
             table = report.to_pandas()
@@ -124,15 +124,17 @@ def register(main: click.Group) -> None:
         try:
             if not 0 < tau_lo < tau_hi:
                 raise click.UsageError(f"need 0 < --tau-lo < --tau-hi; got {tau_lo}, {tau_hi}")
+            if certified_tau is not None and not certified_tau > 0:
+                raise click.UsageError(f"--certified-tau must be positive; got {certified_tau}")
             spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
             chosen = [m.upper() for m in missions] or list(spec.missions)
             unknown = set(chosen) - set(spec.missions)
             if unknown:
                 raise click.UsageError(f"unknown mission(s) {sorted(unknown)}; {model} has {', '.join(spec.missions)}")
+            res = empirical_boundary(loop, chosen, sampler=sampler, params=params, tau_lo=tau_lo, tau_hi=tau_hi,
+                                     tol=tol, horizon=horizon, certified_tau=certified_tau)
         except (HaiError, ValueError) as exc:
             _fail(exc)
-        res = empirical_boundary(loop, chosen, sampler=sampler, params=params, tau_lo=tau_lo, tau_hi=tau_hi, tol=tol,
-                                 horizon=horizon, certified_tau=certified_tau)
         out_dir.mkdir(parents=True, exist_ok=True)
         table = res.to_pandas()
         atomic_write(out_dir / "boundary.csv", lambda fh: table.to_csv(fh, index=False), binary=False)

@@ -85,8 +85,8 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
     try:
         if tau is not None and (tau_p is not None or tau_c is not None):
             raise click.UsageError("give either --tau or --tau-p/--tau-c, not both")
-        if not horizon > 0:
-            raise click.UsageError(f"--horizon must be positive; got {horizon}")
+        if not (horizon > 0 and np.isfinite(horizon)):
+            raise click.UsageError(f"--horizon must be a positive finite number; got {horizon}")
         spec, config, loop, params = resolve_model(model, parse_overrides(overrides))
         for name, value in (("tau_p", tau if tau is not None else tau_p), ("tau_c", tau if tau is not None else tau_c),
                             ("k_p", k_p)):
@@ -105,7 +105,10 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
     traj = run(system, z0, (0.0, horizon), params=p)
     summary = run_summary(loop, traj, p, model=model, settings={"mission": mission.upper(), "jump_order": jump_order,
                                                                  **{k: v for k, v in parse_overrides(overrides).items()}})
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _fail(exc)
     traj.save(out_dir / "arc.npz")
     files = ["arc.npz", "summary.json"]
     if not no_figures:

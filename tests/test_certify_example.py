@@ -134,3 +134,27 @@ def test_round_trip_and_format_errors(forced, tmp_path):
 def test_state_error_reading_is_refused():
     with pytest.raises(ValueError, match="error_reading='held'"):
         certify_search_and_rescue(SearchRescueConfig(error_reading="state"), front=False)
+
+
+def test_tampered_trigger_and_region_claim_are_rejected(forced):
+    """The trigger forms and the attraction estimate are claims too: edited, they must be rejected."""
+    trig = {**forced.blocks["plant"], "trigger": (-1000.0 * np.eye(3)).tolist()}
+    rep = verify_search_and_rescue(dataclasses.replace(forced, blocks={**forced.blocks, "plant": trig}))
+    assert not rep.accepted and any("trigger form" in c.name for c in rep.failed)
+    rep = verify_search_and_rescue(dataclasses.replace(forced, region={**forced.region, "sublevel": 100.0}))
+    assert not rep.accepted and any("region of attraction" in c.name for c in rep.failed)
+
+
+def test_negative_outcome_at_requested_tau_is_reproduced(tmp_path):
+    neg = certify_search_and_rescue(tau_p=3.0, tau_c=3.0, front=False)
+    assert neg.status is CertificateStatus.NOT_CERTIFIED and neg.witness["requested_tau_p"] == 3.0
+    loaded = SmallGainCertificate.load(neg.save(tmp_path / "neg.json"))
+    assert verify_search_and_rescue(loaded).accepted
+
+
+def test_malformed_certified_file_is_refused(forced, tmp_path):
+    data = forced.to_dict()
+    data["blocks"] = {}
+    (tmp_path / "m.json").write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="blocks 'plant', 'commander'"):
+        SmallGainCertificate.load(tmp_path / "m.json")

@@ -70,3 +70,18 @@ def test_falsification_reports_best_attempt(forced):
 def test_negative_certificate_cannot_be_validated():
     with pytest.raises(ParameterError, match="only a certified certificate"):
         validate_certificate(SmallGainCertificate.load(STORED / "reference.json"), runs=1)
+
+
+def test_arc_that_ends_early_fails_the_complete_check(forced):
+    """An arc stopped by the jump limit is not a pass on the part that exists."""
+    from hai_analysis.simulate import SimulationSettings, Simulator
+    from hai_analysis.validate._cert_validation import _check_arc, _Context
+
+    c = _Context(forced)
+    sim = Simulator(c.sims[("periodic", 0)].system, SimulationSettings(max_jumps=2))
+    z0 = c.initial_state(np.random.default_rng(0))
+    p = c.p.copy()
+    p[c.names.index("tau_p")] = p[c.names.index("tau_c")] = forced.tau_p_star
+    traj = sim.run(z0, (0.0, 8.0), params=p)
+    res = _check_arc(c, 0, "periodic", 0, forced.tau_p_star, forced.tau_c_star, traj)
+    assert traj.termination.name == "MAX_JUMPS" and res.failed["complete"]

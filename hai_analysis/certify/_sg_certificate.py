@@ -44,6 +44,38 @@ def _plain(v):
     return v
 
 
+#: Keys every block of a certified certificate must have.
+BLOCK_KEYS = ("state_names", "F", "N", "J", "uncertain", "tau", "a", "beta", "P", "lambda", "trigger")
+
+
+def _check_certified_structure(data: dict) -> None:
+    """Refuse a certified file whose blocks, gains or region are incomplete (clear CertificateError)."""
+    blocks = data.get("blocks")
+    if not isinstance(blocks, dict) or not {"plant", "commander", "basis"} <= set(blocks):
+        raise CertificateError("a certified certificate needs blocks 'plant', 'commander' and 'basis'")
+    for name in ("plant", "commander"):
+        b = blocks[name]
+        missing = [k for k in BLOCK_KEYS if not isinstance(b, dict) or k not in b]
+        if missing:
+            raise CertificateError(f"block '{name}' lacks key(s) {missing}")
+        if not isinstance(b["P"], list) or len(b["P"]) < 2:
+            raise CertificateError(f"block '{name}': P must be a list of at least two matrices")
+        if not isinstance(b["uncertain"], list) or len(b["uncertain"]) != len(b["lambda"]):
+            raise CertificateError(f"block '{name}': one multiplier per uncertain input is needed")
+        for k in ("tau", "a", "beta"):
+            if not isinstance(b[k], (int, float)) or not b[k] > 0 and k != "beta":
+                raise CertificateError(f"block '{name}': '{k}' must be a positive number")
+    sg = data.get("small_gain")
+    if not isinstance(sg, dict) or not {"c_p", "c_c", "rho", "product"} <= set(sg):
+        raise CertificateError("small_gain needs c_p, c_c, rho and product")
+    region = data.get("region")
+    if not isinstance(region, dict) or not {"radius", "sublevel"} <= set(region):
+        raise CertificateError("region needs radius and sublevel")
+    for k in ("tau_p_star", "tau_c_star"):
+        if not isinstance(data.get(k), (int, float)) or not data[k] > 0:
+            raise CertificateError(f"'{k}' must be a positive number in a certified certificate")
+
+
 @dataclass(frozen=True)
 class SmallGainCertificate:
     """Outcome of :func:`~hai_analysis.library.certify_search_and_rescue` (or any two-block search).
@@ -133,6 +165,8 @@ class SmallGainCertificate:
             margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
         except (KeyError, TypeError, ValueError) as exc:
             raise CertificateError(f"bad status or margins: {exc}") from None
+        if status is CertificateStatus.CERTIFIED:
+            _check_certified_structure(data)
         kw = {k: data[k] for k in SG_REQUIRED_KEYS if k not in ("status", "margins")}
         return cls(status=status, margins=margins, **kw)
 
@@ -148,9 +182,12 @@ class SmallGainCertificate:
         """Read and validate a certificate file."""
         try:
             data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise CertificateError(f"{path}: cannot read a JSON certificate ({exc})") from None
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except CertificateError as exc:
+            raise CertificateError(f"{path}: {exc}") from None
 
     def summary(self) -> str:
         """Short human-readable statement of the claim (or of why there is none)."""

@@ -51,7 +51,7 @@ __all__ = ["UncertainInput", "LinearBlock", "BlockSolution", "solve_block", "bes
 
 #: Segments of the piecewise-linear P(eta) grid on [0, tau].
 GRID_SEGMENTS = 8
-#: Decay rates a tried per block (relative to the block's spectral abscissa scale).
+#: Decay rates a tried per block (relative to the spectral radius of the block's F, at least 1).
 DECAY_RATES = (0.05, 0.2, 0.5, 1.0)
 #: Relative slack of the linear gains (chi = (1 + slack) beta / (a mu)).
 SMALL_GAIN_SLACK = 0.01
@@ -178,7 +178,9 @@ def block_margins(block: LinearBlock, P, tau: float, a: float, beta: float, lam)
     J = block.J
     for k in range(1, N + 1):
         out.append(margin_of(f"{block.name}: jump at eta_{k}", P[k] - J.T @ P[0] @ J))
-    out += [Margin(f"{block.name}: multiplier {u.name} >= 0", float(lam[i]), 0.0) for i, u in enumerate(block.uncertain)]
+    # a multiplier claim is non-strict (lambda >= 0): any value >= 0 passes
+    out += [Margin(f"{block.name}: multiplier {u.name} >= 0", float(lam[i]), -np.finfo(float).tiny)
+            for i, u in enumerate(block.uncertain)]
     return tuple(out)
 
 
@@ -246,8 +248,10 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
 
 def best_block(block: LinearBlock, tau: float, rates=DECAY_RATES, segments: int = GRID_SEGMENTS) -> BlockSolution:
     """Solve for each decay rate in ``rates`` (scaled by ``|F|``) and keep the smallest ``beta / a``."""
-    scale = max(1.0, float(np.max(np.abs(np.linalg.eigvals(block.F)))))
-    best = None
+    if not len(rates):
+        raise ParameterError("rates must contain at least one decay rate")
+    scale = max(1.0, float(np.max(np.abs(np.linalg.eigvals(block.F)))))      # spectral radius of F
+    best = last = None
     for r in rates:
         sol = solve_block(block, tau, r * scale, segments)
         if sol.status is CertificateStatus.CERTIFIED and (best is None or sol.gain < best.gain):
@@ -278,7 +282,8 @@ def small_gain(sp: BlockSolution, sc: BlockSolution, slack: float = SMALL_GAIN_S
     c_p = (1.0 + slack) * sp.beta / (sp.a * sc.mu)
     c_c = (1.0 + slack) * sc.beta / (sc.a * sp.mu)
     prod = c_p * c_c
-    rho = float(np.sqrt(c_p / c_c)) if c_c > 0 else float(np.sqrt(c_p) + 1.0)
+    # rho strictly between chi_p and chi_c^{-1}: the geometric mean, or 2 c_p when chi_c = 0 (chi_c^{-1} = inf)
+    rho = float(np.sqrt(c_p / c_c)) if c_c > 0 else float(2.0 * c_p if c_p > 0 else 1.0)
     margins = (Margin("small gain: 1 - c_p c_c > 0", 1.0 - prod, 0.0),)
     if prod < 1.0:
         return SmallGainResult(CertificateStatus.CERTIFIED, f"small gain holds: c_p c_c = {prod:.4g} < 1",

@@ -256,7 +256,8 @@ def certify_search_and_rescue(config: SearchRescueConfig | None = None, *, manif
                 fr.append([tp, max(ok)])
     timings = {"total_s": time.perf_counter() - t0, "solves": len(cache)}
     if sg.status is not CertificateStatus.CERTIFIED:
-        return SmallGainCertificate(sg.status, sg.reason, region=ctx["region"], timings=timings, **base)
+        witness = {"requested_tau_p": tau_p, "requested_tau_c": tau_c, "tried_tau": TAU_LO if tau_p is None else None}
+        return SmallGainCertificate(sg.status, sg.reason, region=ctx["region"], timings=timings, witness=witness, **base)
     sublevel = float(ctx["region"]["radius"] ** 2)         # V_p >= |x_p|^2, so {U <= r^2} lies in the region
     region = {**ctx["region"], "sublevel": sublevel,
               "sublevel_meaning": "U = max(V_p, rho V_c) <= sublevel implies |x_p|_2 <= radius"}

@@ -31,7 +31,7 @@ import numpy as np
 from ..certify._rational import exact_positive_definite
 from ..certify._sg_certificate import SmallGainCertificate
 from ..certify._status import CertificateStatus
-from ..certify._two_block import LinearBlock, UncertainInput, lmi_flow_matrix, block_margins
+from ..certify._two_block import LinearBlock, UncertainInput, block_margins, lmi_flow_matrix, trigger_form
 from ..certify._verify import Check, VerificationReport
 from ._search_rescue_certificate import example_blocks, model_fingerprint
 from ._search_rescue_params import SearchRescueConfig
@@ -157,23 +157,43 @@ def verify_search_and_rescue(cert: SmallGainCertificate, *, seed: int = 0) -> Ve
     if not cert.certified:
         from ._search_rescue_certificate import certify_search_and_rescue
 
+        w = cert.witness or {}
         again = certify_search_and_rescue(cfg, manifold_kind=cert.manifold["kind"], mode=cert.mode, params=params,
+                                          tau_p=w.get("requested_tau_p"), tau_c=w.get("requested_tau_c"),
                                           region_radius=cert.region.get("radius", 0.1), front=False)
         same = again.status is cert.status and again.reason == cert.reason
         checks.append(_check("negative outcome reproduced", same,
                              f"recomputed: {again.status.value}: {again.reason}" if same else
                              f"recomputed outcome differs: {again.status.value}: {again.reason}", cert.witness))
         return VerificationReport(tuple(checks))
+    if "blocks" not in ctx:
+        checks.append(_check("manifold invariant", False, f"the certified manifold is not invariant for this model "
+                             f"(flow {ctx['defect'][0]:.3g} at q = 0)"))
+        return VerificationReport(tuple(checks))
     for name, block in zip(("plant", "commander"), ctx["blocks"]):
         rec = cert.blocks[name]
         stored = _block_from(rec, name)
         same = (_close(stored.F, block.F) and _close(stored.N, block.N) and _close(stored.J, block.J)
+                and len(stored.uncertain) == len(block.uncertain) == len(rec["lambda"])
+                and tuple(stored.state_names) == tuple(block.state_names) and stored.decoupled == block.decoupled
                 and all(_close(u.E, v.E) and _close(u.G, v.G) and abs(u.delta - v.delta) <= MATRIX_TOL * max(1, v.delta)
                         for u, v in zip(stored.uncertain, block.uncertain)))
         checks.append(_check(f"{name}: blocks match the model", same,
                             "F, N, J and uncertainty bounds recomputed by CasADi Jacobians agree" if same
                             else "stored block matrices differ from those of the model", None))
         P = [np.asarray(M, float) for M in rec["P"]]
+        if len(P) < 2 or any(M.shape != (block.n, block.n) for M in P):
+            checks.append(_check(f"{name}: Lyapunov grid", False, f"P must be at least 2 matrices of size {block.n}"))
+            return VerificationReport(tuple(checks))
+        r = block.reset
+        cross = float(np.max(np.abs(P[0][np.ix_(~r, r)]), initial=0.0))
+        checks.append(_check(f"{name}: P(0) kept/reset block exactly zero", cross == 0.0,
+                             f"largest entry {cross:.3g} (the jump claim near eta = 0 needs it exactly 0)"))
+        trig = trigger_form(block, P[-1], float(rec["a"]), float(rec["beta"]), rec["lambda"])
+        same_trig = _close(np.asarray(rec["trigger"], float), trig)
+        checks.append(_check(f"{name}: trigger form is the Schur complement of the frozen LMI", same_trig,
+                             "stored Gamma recomputed from P(tau), a, beta, lambda" if same_trig
+                             else "stored trigger matrix differs from the one the LMIs imply"))
         for i in block.decoupled:
             off = max(float(np.max(np.abs(np.delete(Pk[i], i)))) for Pk in P)
             checks.append(_check(f"{name}: decoupled state {block.state_names[i]} has no cross terms in P", off == 0.0,
@@ -222,9 +242,14 @@ def verify_search_and_rescue(cert: SmallGainCertificate, *, seed: int = 0) -> Ve
                         if ok_gain else f"stored gains {sg['c_p']:.4g}, {sg['c_c']:.4g} below the recomputed "
                         f"{c_p:.4g}, {c_c:.4g} or product >= 1", None))
     rho = float(sg["rho"])
-    sandwich = sg["c_p"] < rho < 1.0 / sg["c_c"]
+    inv_cc = np.inf if sg["c_c"] <= 0 else 1.0 / sg["c_c"]
+    sandwich = sg["c_p"] < rho < inv_cc
     checks.append(_check("rho sandwich chi_p < rho < chi_c^-1", sandwich,
-                        f"{sg['c_p']:.4g} < {rho:.4g} < {1.0 / sg['c_c']:.4g} (linear: holds for every s > 0)", None))
+                        f"{sg['c_p']:.4g} < {rho:.4g} < {inv_cc:.4g} (linear: holds for every s > 0)", None))
+    level = float(cert.region.get("sublevel", np.inf))
+    radius = float(cert.region["radius"])
+    checks.append(_check("region of attraction estimate inside the region", level <= radius ** 2,
+                         f"{{U <= {level:.4g}}} lies in |x_p| <= {radius:g} because V_p >= |x_p|^2 (needs level <= r^2)"))
     tau_ok = (cert.tau_p_star is not None and cert.tau_p_star <= float(bp["tau"]) + 1e-12
               and cert.tau_c_star <= float(bc["tau"]) + 1e-12)
     checks.append(_check("tau* within the proved grids", tau_ok,

@@ -15,7 +15,10 @@ certificate covers, and checks on every arc the facts the certificate claims:
 ``region``
     ``|x_p| <= radius`` along the arc (the sublevel set is invariant);
 ``dwell``
-    timers ``>= tau_i`` at every sample and ``j <= t / tau_a + 1``.
+    timers ``>= tau_i`` at every sample and ``j <= t / tau_a + 1``;
+``complete``
+    the arc reached the horizon with finite values (an arc that ended early,
+    e.g. at the maximum number of jumps, fails).
 
 Patterns: ``"trigger"`` (the certificate's own rule: sample as late as it
 permits), ``"periodic"`` (each sampler exactly every ``tau_i*``, so both are
@@ -115,9 +118,11 @@ def _check_arc(c: _Context, arc: int, pattern: str, order: int, tau_p: float, ta
     region = float(np.max(parts["x_norm"]) - c.cert.region["radius"])
     dwell = check_dwell_time(traj, tau_p, tau_c)
     margins = {"flow": -flow_worst, "jump": -jump_worst, "rate": -rate_worst, "sandwich": sand,
-               "region": -region, "dwell": min(dwell.initial_margin, dwell.worst_margin)}
-    tol = {"flow": -U_TOL, "jump": -U_TOL, "rate": -U_TOL, "sandwich": -U_TOL, "region": 0.0, "dwell": -1e-9}
-    failed = {k: margins[k] < tol[k] for k in margins}
+               "region": -region, "dwell": min(dwell.initial_margin, dwell.worst_margin),
+               "complete": 0.0 if traj.success and np.all(np.isfinite(U)) else -np.inf}
+    tol = {"flow": -U_TOL, "jump": -U_TOL, "rate": -U_TOL, "sandwich": -U_TOL, "region": 0.0, "dwell": -1e-9,
+           "complete": 0.0}
+    failed = {k: not (margins[k] >= tol[k]) for k in margins}     # NaN margins fail
     failed["dwell"] |= not dwell.holds
     witness = {}
     for k, bad in failed.items():
@@ -127,6 +132,8 @@ def _check_arc(c: _Context, arc: int, pattern: str, order: int, tau_p: float, ta
             i = int(np.argmax(np.where(same if k == "flow" else ~same, rel, -np.inf)))
         elif k == "rate":
             i = int(np.argmax(U - bound))
+        elif k == "complete":
+            i = traj.t.size - 1
         else:
             i = int(np.argmax(parts["x_norm"])) if k == "region" else 0
         witness[k] = {"t": float(traj.t[i]), "j": int(traj.j[i]), "U": float(U[i]), "z": traj.x[i].tolist()}
@@ -220,7 +227,7 @@ def falsify_certificate(cert, *, budget: int = 60, seed: int = 0, horizon: float
         p[c.names.index("tau_p")], p[c.names.index("tau_c")] = tp, tc
         traj = c.sims[("periodic", 0)].run(z0, (0.0, horizon), params=p)
         res = _check_arc(c, best["evaluations"], "periodic", 0, tp, tc, traj)
-        viol = -min(res.margins["flow"], res.margins["rate"])
+        viol = np.inf if res.failed["complete"] else -min(res.margins["flow"], res.margins["rate"])
         best["evaluations"] += 1
         if viol > best["violation"]:
             best.update(violation=float(viol), pattern="periodic", tau_p=float(tp), tau_c=float(tc), z0=z0.tolist())

@@ -10,7 +10,7 @@ import numpy as np
 __all__ = ["ArcResult", "ValidationReport", "CHECKS"]
 
 #: The checks made on every arc (see :mod:`hai_analysis.validate._cert_validation`).
-CHECKS = ("flow", "jump", "rate", "sandwich", "region", "dwell")
+CHECKS = ("flow", "jump", "rate", "sandwich", "region", "dwell", "complete")
 
 
 @dataclass(frozen=True)
