@@ -15,15 +15,12 @@ from pathlib import Path
 
 import click
 
+from ._cli_common import EXIT_NEGATIVE
+from ._cli_common import emit as _emit
+from ._cli_common import fail as _fail
 from ._errors import HaiError
 
-EXIT_NEGATIVE = 1
-EXIT_BAD_INPUT = 2
 
-
-def _fail(exc: Exception) -> None:
-    click.echo(f"error: {exc}", err=True)
-    sys.exit(EXIT_BAD_INPUT)
 
 
 def _is_file_model(model: str) -> bool:
@@ -54,9 +51,6 @@ def _tau_pair(tau, tau_p, tau_c):
         return tau, tau
     return tau_p, tau_c
 
-
-def _emit(data: dict, as_json: bool, text: str) -> None:
-    click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
 
 
 def register(main: click.Group) -> None:

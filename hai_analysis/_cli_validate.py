@@ -11,14 +11,11 @@ from pathlib import Path
 
 import click
 
+from ._cli_common import EXIT_NEGATIVE
+from ._cli_common import fail as _fail
 from ._errors import HaiError
 
-EXIT_BAD_INPUT = 2
 
-
-def _fail(exc: Exception) -> None:
-    click.echo(f"error: {exc}", err=True)
-    sys.exit(EXIT_BAD_INPUT)
 
 
 def register(main: click.Group) -> None:
@@ -99,7 +96,7 @@ def register(main: click.Group) -> None:
                      f"({'BROKEN' if f['broken'] else 'not broken'})")
         click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
         if not report.passed or (budget and data["falsification"]["broken"]):
-            sys.exit(1)
+            sys.exit(EXIT_NEGATIVE)
 
     @main.command()
     @click.option("--model", default="search_and_rescue", show_default=True, help="Built-in model.")

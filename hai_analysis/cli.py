@@ -17,19 +17,13 @@ import click
 import numpy as np
 
 from . import __version__
+from ._cli_common import EXIT_NEGATIVE
+from ._cli_common import emit as _emit
+from ._cli_common import fail as _fail
 from ._errors import HaiError
 
-EXIT_RUN_FAILED = 1
-EXIT_BAD_INPUT = 2
 
 
-def _fail(exc: Exception) -> None:
-    click.echo(f"error: {exc}", err=True)
-    sys.exit(EXIT_BAD_INPUT)
-
-
-def _emit(data: dict, as_json: bool, text: str) -> None:
-    click.echo(json.dumps(data, indent=2, default=float) if as_json else text)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -128,7 +122,7 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
                  f"(P*={pe['A_c']['P_star']:.4f}, T*={pe['A_c']['T_star']:.4f})")
     _emit(summary, as_json, text)
     if not traj.success:
-        sys.exit(EXIT_RUN_FAILED)
+        sys.exit(EXIT_NEGATIVE)
 
 
 @main.command("check-assumptions")

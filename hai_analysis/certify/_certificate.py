@@ -65,9 +65,11 @@ class Certificate:
 
     @property
     def certified(self) -> bool:
+        """Whether the status is CERTIFIED."""
         return self.status is CertificateStatus.CERTIFIED
 
     def to_dict(self) -> dict:
+        """JSON-ready dictionary (status as its value, margins as dicts)."""
         d = asdict(self)
         d["status"] = self.status.value
         d["margins"] = [m.to_dict() for m in self.margins]

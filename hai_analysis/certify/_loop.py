@@ -129,10 +129,12 @@ class LinearLoop:
     # --- derived quantities -------------------------------------------------------------------
     @property
     def n_states(self) -> int:
+        """Dimension of the plant state ``x``."""
         return self.A.shape[0]
 
     @property
     def n_outputs(self) -> int:
+        """Dimension of the sampled output ``y = C x`` (and of the error ``e``)."""
         return self.C.shape[0]
 
     @property

@@ -18,10 +18,12 @@ def to_fractions(M) -> list[list[Fraction]]:
 
 
 def frac_T(M):
+    """Transpose of a matrix of Fractions (list of rows)."""
     return [list(col) for col in zip(*M)]
 
 
 def frac_matmul(X, Y):
+    """Exact product of two matrices of Fractions."""
     Yt = frac_T(Y)
     return [[sum((a * b for a, b in zip(row, col)), Fraction(0)) for col in Yt] for row in X]
 
@@ -32,6 +34,7 @@ def frac_add(X, Y, alpha: Fraction = Fraction(1)):
 
 
 def frac_scale(X, alpha: Fraction):
+    """``alpha * X`` for a matrix of Fractions."""
     return [[alpha * a for a in r] for r in X]
 
 

@@ -47,11 +47,15 @@ class LinearSmallGain:
 
     @property
     def rho_slope(self) -> float:
+        """Slope of ``rho(s) = sqrt(a/b) s``, the geometric mean of ``chi_p`` and ``chi_c^{-1}`` (``2a`` if ``b = 0``)."""
         if not self.holds:
             raise ParameterError(f"no rho exists: a*b = {self.a * self.b:.6g} >= 1 (small-gain condition fails)")
+        if self.b <= 0:                       # chi_c = 0: chi_c^{-1} = inf, any slope above a works
+            return float(2.0 * self.a) if self.a > 0 else 1.0
         return float(np.sqrt(self.a / self.b))
 
     def rho(self, s):
+        """``rho(s)`` (linear)."""
         return self.rho_slope * np.asarray(s, dtype=float)
 
     def U(self, v_p, v_c):

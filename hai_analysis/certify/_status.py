@@ -102,9 +102,11 @@ class Margin:
 
     @property
     def ok(self) -> bool:
+        """Whether the recomputed value exceeds the required margin."""
         return bool(self.value > self.required)
 
     def to_dict(self) -> dict:
+        """``{"name", "value", "required"}``."""
         return {"name": self.name, "value": self.value, "required": self.required}
 
 

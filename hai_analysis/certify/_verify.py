@@ -40,18 +40,22 @@ class VerificationReport:
 
     @property
     def accepted(self) -> bool:
+        """Whether every check passed (and there was at least one)."""
         return bool(self.checks) and all(c.passed for c in self.checks)
 
     @property
     def failed(self) -> tuple[Check, ...]:
+        """The checks that did not pass."""
         return tuple(c for c in self.checks if not c.passed)
 
     def message(self) -> str:
+        """``accepted (n checks)`` or ``rejected:`` followed by every failed check and its witness."""
         if self.accepted:
             return f"accepted ({len(self.checks)} checks)"
         return "rejected: " + "; ".join(f"{c.name}: {c.detail} {c.witness}".strip() for c in self.failed)
 
     def to_pandas(self):
+        """One row per check (name, passed, detail, witness)."""
         import pandas as pd
 
         return pd.DataFrame([c.__dict__ for c in self.checks])

@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Iterable, Mapping
 
-import numpy as np
 
 from .._errors import ParameterError
 from ..library import HORIZON, TAUS, SearchRescueConfig, commander_equilibrium, mission_initial_state, search_and_rescue
