@@ -57,20 +57,33 @@ def register(main: click.Group) -> None:
                   help="Folder for arcs.csv, validation.json and U.png.")
     @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
     def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json):
-        """Hold the certificate CERT of MODEL against simulated arcs, then try to falsify it."""
+        """Hold the certificate CERT of MODEL against simulated arcs, then try to falsify it.
+
+        MODEL is search_and_rescue (two-sampler certificates) or a linear loop file (closed-form and tight
+        certificates: intervals in (0, tau*]; --horizon and --falsify do not apply)."""
         from ._atomic import atomic_write
         from .certify import SmallGainCertificate
         from .validate import falsify_certificate, validate_certificate
 
         try:
-            if model != "search_and_rescue":
-                raise click.UsageError(f"validation is implemented for the built-in search_and_rescue model; got {model!r}")
             if not horizon > 0:
                 raise click.UsageError(f"--horizon must be positive; got {horizon}")
-            c = SmallGainCertificate.load(cert)
-            if c.model.get("name") != model:
-                raise click.UsageError(f"{cert} is a certificate of {c.model.get('name')!r}, not of {model!r}")
-            report = validate_certificate(c, runs=runs, seed=seed, horizon=horizon)
+            if Path(model).suffix.lower() in (".json", ".toml"):       # a linear loop given as data
+                from .certify import Certificate, LinearLoop
+                from .validate import validate_linear_certificate
+
+                if not Path(model).is_file():
+                    raise click.UsageError(f"model file {model!r} does not exist")
+                report = validate_linear_certificate(Certificate.load(cert), LinearLoop.from_file(model),
+                                                     runs=runs, seed=seed)
+                budget = 0
+            elif model == "search_and_rescue":
+                c = SmallGainCertificate.load(cert)
+                if c.model.get("name") != model:
+                    raise click.UsageError(f"{cert} is a certificate of {c.model.get('name')!r}, not of {model!r}")
+                report = validate_certificate(c, runs=runs, seed=seed, horizon=horizon)
+            else:
+                raise click.UsageError(f"unknown model {model!r}: give 'search_and_rescue' or a .json/.toml loop file")
             data = report.to_dict()
             if budget:
                 data["falsification"] = falsify_certificate(c, budget=budget, seed=seed, horizon=horizon)

@@ -85,3 +85,29 @@ def test_arc_that_ends_early_fails_the_complete_check(forced):
     traj = sim.run(z0, (0.0, 8.0), params=p)
     res = _check_arc(c, 0, "periodic", 0, forced.tau_p_star, forced.tau_c_star, traj)
     assert traj.termination.name == "MAX_JUMPS" and res.failed["complete"]
+
+
+LINEAR = STORED.parent / "linear"
+
+
+@pytest.mark.parametrize("loop_name", ["tabuada2007", "zhang2001"])
+@pytest.mark.parametrize("method", ["closed-form", "tight"])
+def test_shipped_linear_certificates_pass_on_arcs(loop_name, method):
+    """Intervals in (0, tau*]: U monotone on flows and at samples (and the tight method's rate)."""
+    from hai_analysis.certify import Certificate, LinearLoop
+    from hai_analysis.validate import validate_linear_certificate
+
+    loop = LinearLoop.from_file(LINEAR / f"{loop_name}.loop.json")
+    rep = validate_linear_certificate(Certificate.load(LINEAR / f"{loop_name}.{method}.json"), loop, runs=8)
+    assert rep.passed, rep.summary()
+
+
+def test_linear_tau_above_the_exact_limit_is_caught():
+    """tau* = 0.9 s exceeds the exact periodic limit 0.5949 s of the check-value loop."""
+    from hai_analysis.certify import Certificate, LinearLoop
+    from hai_analysis.validate import validate_linear_certificate
+
+    loop = LinearLoop.from_file(LINEAR / "tabuada2007.loop.json")
+    cert = Certificate.load(LINEAR / "tabuada2007.tight.json")
+    rep = validate_linear_certificate(dataclasses.replace(cert, tau_star=0.9), loop, runs=4)
+    assert not rep.passed and rep.counts()["flow"]["failed"] == 4 and rep.failures()[0]["z"]

@@ -17,6 +17,7 @@ from ._boundary import (
     norm_decays,
 )
 from ._cert_validation import PATTERNS, U_TOL, falsify_certificate, validate_certificate
+from ._linear_validation import validate_linear_certificate
 from ._sweep import DEFAULT_LOCAL_MODE, LOCAL_MODES, run_sweep
 from ._validation_report import ArcResult, ValidationReport
 from ._sweep_plots import plot_convergence, plot_samples_saved
@@ -31,6 +32,7 @@ __all__ = [
     "ValidationReport",
     "falsify_certificate",
     "validate_certificate",
+    "validate_linear_certificate",
     "BOUNDARY_GRID_POINTS",
     "COMMANDER_TOL",
     "DECAY_FRACTION",
