@@ -41,3 +41,17 @@ def test_tight_certifies_smaller_tau_when_it_certifies_larger():
     h = exact_periodic_limit(loop)
     assert tight_feasible(loop, 0.5 * h).status.name == "CERTIFIED"
     assert tight_feasible(loop, 0.25 * h).status.name == "CERTIFIED"
+
+
+def test_closed_form_sound_on_the_full_corpus():
+    """All 50 seeded loops plus the classic ones: every certified closed-form tau* is below the exact
+    periodic limit (the tight method on the same corpus: benchmarks/tightness_table.py --n 50)."""
+    corpus = linear_corpus(50)
+    assert len(corpus) >= 52
+    certified = 0
+    for loop in corpus:
+        cert = certify_linear(loop, "closed-form")
+        if cert.certified:
+            certified += 1
+            assert cert.tau_star < exact_periodic_limit(loop), loop.name
+    assert certified >= 45
