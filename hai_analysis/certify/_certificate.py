@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .._atomic import atomic_write
 from .._errors import CertificateError
+from ._json_file import check_keys, load_json, save_json
 from ._status import CertificateStatus, Margin
 
 __all__ = ["Certificate", "FORMAT_VERSION", "SCHEMA_PATH", "REQUIRED_KEYS"]
@@ -78,18 +77,7 @@ class Certificate:
     @classmethod
     def from_dict(cls, data: dict) -> "Certificate":
         """Validate format version and required keys, then build (clear :class:`CertificateError`)."""
-        if not isinstance(data, dict):
-            raise CertificateError("a certificate must be a JSON object")
-        version = data.get("format_version")
-        if version != FORMAT_VERSION:
-            raise CertificateError(f"format_version {version!r} is not supported (expected {FORMAT_VERSION!r}); "
-                                   "re-create the certificate with this version of hai_analysis")
-        missing = [k for k in REQUIRED_KEYS if k not in data]
-        if missing:
-            raise CertificateError(f"certificate lacks required key(s) {missing}; see {SCHEMA_PATH.name}")
-        unknown = set(data) - set(REQUIRED_KEYS)
-        if unknown:
-            raise CertificateError(f"unknown key(s) {sorted(unknown)} in certificate")
+        check_keys(data, REQUIRED_KEYS, FORMAT_VERSION)
         if data["method"] not in METHODS:
             raise CertificateError(f"method must be one of {METHODS}; got {data['method']!r}")
         try:
@@ -109,11 +97,7 @@ class Certificate:
 
     def save(self, path: str | Path) -> Path:
         """Write JSON atomically (shared :func:`hai_analysis._atomic.atomic_write`: temp file + ``os.replace``)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
-        atomic_write(path, lambda fh: fh.write(text), binary=False)
-        return path
+        return save_json(self.to_dict(), path)
 
     @classmethod
     def load(cls, path: str | Path) -> "Certificate":
@@ -128,11 +112,11 @@ class Certificate:
         >>> Certificate.load(p).tau_star == cert.tau_star
         True
         """
+        data = load_json(path)
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise CertificateError(f"{path}: not valid JSON ({exc})") from None
-        return cls.from_dict(data)
+            return cls.from_dict(data)
+        except CertificateError as exc:
+            raise CertificateError(f"{path}: {exc}") from None
 
     def margins_to_pandas(self):
         """The recomputed margins as a DataFrame (name, value, required, ok)."""

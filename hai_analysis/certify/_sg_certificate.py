@@ -13,14 +13,13 @@ way, with ``status`` and ``reason`` (and a witness) instead of matrices.
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .._atomic import atomic_write
 from .._errors import CertificateError
+from ._json_file import check_keys, load_json, save_json
 from ._status import CertificateStatus, Margin
 
 __all__ = ["SmallGainCertificate", "SG_FORMAT_VERSION", "SG_KIND", "SG_REQUIRED_KEYS"]
@@ -147,19 +146,9 @@ class SmallGainCertificate:
     @classmethod
     def from_dict(cls, data: dict) -> "SmallGainCertificate":
         """Validate format version, kind and keys (clear :class:`CertificateError`), then build."""
-        if not isinstance(data, dict):
-            raise CertificateError("a certificate must be a JSON object")
-        if data.get("kind") != SG_KIND:
-            raise CertificateError(f"kind {data.get('kind')!r} is not {SG_KIND!r}")
-        if data.get("format_version") != SG_FORMAT_VERSION:
-            raise CertificateError(f"format_version {data.get('format_version')!r} is not supported "
-                                   f"(expected {SG_FORMAT_VERSION!r})")
-        missing = [k for k in SG_REQUIRED_KEYS if k not in data]
-        if missing:
-            raise CertificateError(f"certificate lacks required key(s) {missing}")
-        unknown = set(data) - set(SG_REQUIRED_KEYS)
-        if unknown:
-            raise CertificateError(f"unknown key(s) {sorted(unknown)} in certificate")
+        if not isinstance(data, dict) or data.get("kind") != SG_KIND:
+            raise CertificateError(f"kind {data.get('kind') if isinstance(data, dict) else None!r} is not {SG_KIND!r}")
+        check_keys(data, SG_REQUIRED_KEYS, SG_FORMAT_VERSION)
         try:
             status = CertificateStatus(data["status"])
             margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
@@ -172,18 +161,12 @@ class SmallGainCertificate:
 
     def save(self, path: str | Path) -> Path:
         """Write JSON atomically."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
-        return atomic_write(path, lambda fh: fh.write(text), binary=False)
+        return save_json(self.to_dict(), path)
 
     @classmethod
     def load(cls, path: str | Path) -> "SmallGainCertificate":
         """Read and validate a certificate file."""
-        try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise CertificateError(f"{path}: cannot read a JSON certificate ({exc})") from None
+        data = load_json(path)
         try:
             return cls.from_dict(data)
         except CertificateError as exc:
