@@ -71,7 +71,6 @@ class _Context:
                      ("periodic", 1): Simulator(per.hybrid.with_jump_order((1, 0)), settings)}
         self.sims[("random", 0)], self.sims[("random", 1)] = self.sims[("periodic", 0)], self.sims[("periodic", 1)]
         self.names = trig.params.names
-        self.to_q = None
 
     def q_rows(self, traj) -> np.ndarray:
         F = self.oc.to_q.map(traj.t.size)

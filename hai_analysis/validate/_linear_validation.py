@@ -48,7 +48,7 @@ def _psi(gamma: float, L: float, tau: float):
     return sol.t, sol.y[0]
 
 
-def _lyapunov(cert, loop):
+def _lyapunov(cert):
     """``U(x, e, eta)`` vectorised, the sandwich constant, and the certified rate."""
     if cert.method == "tight":
         P = np.asarray(cert.lyapunov["P_grid"], float)
@@ -102,7 +102,7 @@ def validate_linear_certificate(cert, loop, *, runs: int = 1000, seed: int = 0) 
     n = loop.n_states
     if loop.C.shape != (n, n) or not np.allclose(loop.C, np.eye(n)):
         raise ParameterError("validation of linear certificates needs state feedback (C = I)")
-    U_of, low_of, kappa = _lyapunov(cert, loop)
+    U_of, low_of, kappa = _lyapunov(cert)
     tau = float(cert.tau_star)
     horizon = LINEAR_HORIZON_PERIODS * tau
     system = classical_etc_loop(loop.A, loop.B, loop.K, tau=tau, sigma=0.0)
