@@ -52,11 +52,22 @@ def _names(given, n: int, stem: str) -> tuple[str, ...]:
     return given
 
 
-def _env(name: str, env, t, params) -> tuple[ca.Function, int]:
-    """Freeze an environmental input ``E(t, p)`` (``None``: no input)."""
+def _env(name: str, sym, env, t, params) -> tuple[ca.SX, ca.Function]:
+    """The input symbol (or an empty slot) and its frozen signal ``E(t, p)``, dimensions checked."""
+    sym = require_symbol(sym, name) if sym is not None else empty()
     t = require_symbol(t, f"{name}: t") if t is not None else ca.SX.sym("t")
     e = as_column(env, name) if env is not None else empty()
-    return freeze(name, [t, _pvec(params)], ["t", "p"], [e], [name]), e.numel()
+    if e.numel() != sym.numel():
+        raise ModelDimensionError(f"{name} has {sym.numel()} components but its signal env has {e.numel()}")
+    return sym, freeze(name, [t, _pvec(params)], ["t", "p"], [e], [name])
+
+
+def _derivative(expr, state: ca.SX, name: str, state_name: str) -> ca.SX:
+    """``expr`` as a column with one entry per component of ``state``."""
+    d = as_column(expr, name)
+    if d.numel() != state.numel():
+        raise ModelDimensionError(f"{name} has {d.numel()} components; {state_name} has {state.numel()}")
+    return d
 
 
 @dataclass(frozen=True)
@@ -126,14 +137,9 @@ class SystemDynamics:
         2.0
         """
         X, R = require_symbol(X, "X"), require_symbol(R, "R")
-        E_a = require_symbol(E_a, "E_a") if E_a is not None else empty()
-        env_fun, n_env = _env("E_a", env, t, params)
-        if n_env != E_a.numel():
-            raise ModelDimensionError(f"E_a has {E_a.numel()} components but its signal env has {n_env}")
+        E_a, env_fun = _env("E_a", E_a, env, t, params)
         p = _pvec(params)
-        dX, Ya = as_column(f_a, "f_a"), as_column(h_a, "h_a")
-        if dX.numel() != X.numel():
-            raise ModelDimensionError(f"f_a has {dX.numel()} components; X has {X.numel()}")
+        dX, Ya = _derivative(f_a, X, "f_a", "X"), as_column(h_a, "h_a")
         fa = freeze("f_a", [R, E_a, X, p], ["R", "E_a", "X", "p"], [dX], ["dX"])
         ha = freeze("h_a", [X, p], ["X", "p"], [Ya], ["Ya"])
         return cls(fa, ha, env_fun, _names(state_names, X.numel(), "X"),
@@ -189,9 +195,7 @@ class PerformanceEstimation:
     def define(cls, P, Ys, f_p, *, params=None, names=None) -> "PerformanceEstimation":
         """Build from the symbols ``P``, ``Ys`` and the expression of ``P'``."""
         P, Ys = require_symbol(P, "P"), require_symbol(Ys, "Ys")
-        dP = as_column(f_p, "f_p")
-        if dP.numel() != P.numel():
-            raise ModelDimensionError(f"f_p has {dP.numel()} components; P has {P.numel()}")
+        dP = _derivative(f_p, P, "f_p", "P")
         fp = freeze("f_p", [Ys, P, _pvec(params)], ["Ys", "P", "p"], [dP], ["dP"])
         return cls(fp, _names(names, P.numel(), "P"), params)
 
@@ -222,17 +226,12 @@ class CommanderTrust:
         per-commander vector ``kappa``.
         """
         T, P, Ys = require_symbol(T, "T"), require_symbol(P, "P"), require_symbol(Ys, "Ys")
-        E_c = require_symbol(E_c, "E_c") if E_c is not None else empty()
-        env_fun, n_env = _env("E_c", env, t, params)
-        if n_env != E_c.numel():
-            raise ModelDimensionError(f"E_c has {E_c.numel()} components but its signal env has {n_env}")
+        E_c, env_fun = _env("E_c", E_c, env, t, params)
         for k in kappa_names:
             if params is None or k not in params:
                 raise ModelDefinitionError(f"kappa component {k!r} is not a parameter of the model")
         p = _pvec(params)
-        dT, Yc = as_column(f_c, "f_c"), as_column(h_c, "h_c")
-        if dT.numel() != T.numel():
-            raise ModelDimensionError(f"f_c has {dT.numel()} components; T has {T.numel()}")
+        dT, Yc = _derivative(f_c, T, "f_c", "T"), as_column(h_c, "h_c")
         fc = freeze("f_c", [P, E_c, T, p], ["P", "E_c", "T", "p"], [dT], ["dT"])
         hc = freeze("h_c", [Ys, T, p], ["Ys", "T", "p"], [Yc], ["Yc"])
         return cls(fc, hc, env_fun, _names(names, T.numel(), "T"), _names(output_names, Yc.numel(), "Yc"),
