@@ -58,8 +58,9 @@ def models() -> None:
 
 @main.command()
 @_model_options
-@click.option("--mission", default="A", show_default=True, help="Mission of the paper's Table I (A, B or C).")
-@click.option("--tau", type=float, default=None, help="Set tau_p = tau_c = TAU [s].")
+@click.option("--mission", default=None, help="Named initial condition (default: the model's first mission; "
+              "the paper's example has A, B, C of its Table I).")
+@click.option("--tau", type=float, default=None, help="Set every sampler's minimum inter-sample time to TAU [s].")
 @click.option("--tau-p", type=float, default=None, help="Minimum inter-sample time of the plant sampler [s].")
 @click.option("--tau-c", type=float, default=None, help="Minimum inter-sample time of the commander sampler [s].")
 @click.option("--k-p", "k_p", type=float, default=None, help="Agent controller gain [1/s].")
@@ -82,23 +83,34 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
         if not (horizon > 0 and np.isfinite(horizon)):
             raise click.UsageError(f"--horizon must be a positive finite number; got {horizon}")
         spec, config, loop, params = resolve_model(model, parse_overrides(overrides))
-        for name, value in (("tau_p", tau if tau is not None else tau_p), ("tau_c", tau if tau is not None else tau_c),
-                            ("k_p", k_p)):
-            if value is not None:
-                params[name] = value
-        for name in ("tau_p", "tau_c"):
+        requested = {name: tau for name in loop.samplers.names} if tau is not None else {"plant": tau_p,
+                                                                                          "commander": tau_c}
+        for sampler, value in requested.items():
+            if value is not None and sampler not in loop.samplers:
+                raise click.UsageError(f"{model} has no {sampler} sampler; its samplers: {', '.join(loop.samplers.names)}")
+        params.update(loop.tau_overrides({k: v for k, v in requested.items() if v is not None}))
+        if k_p is not None:
+            if "k_p" not in loop.params:
+                raise click.UsageError(f"{model} has no parameter k_p; use --set NAME=VALUE with one of "
+                                       f"{', '.join(loop.params.names)}")
+            params["k_p"] = k_p
+        for name in loop.samplers.tau_names:
             if name in params and not params[name] > 0:
                 raise click.UsageError(f"{name} must be positive; got {params[name]}")
-        if mission.upper() not in spec.missions:
+        mission = mission or spec.missions[0]
+        if mission not in spec.missions:
             raise click.UsageError(f"unknown mission {mission!r}; {model} has missions {', '.join(spec.missions)}")
         p = loop.param_values(params)
-        z0 = spec.initial_state(loop, mission.upper(), p)
+        z0 = spec.initial_state(loop, mission, p)
+        if jump_order == "commander-first" and len(loop.samplers) < 2:
+            raise click.UsageError(f"{model} has one sampler; --jump-order does not apply")
         system = loop.hybrid if jump_order == "plant-first" else loop.hybrid.with_jump_order((1, 0))
     except (HaiError, ValueError) as exc:
         _fail(exc)
     traj = run(system, z0, (0.0, horizon), params=p)
-    summary = run_summary(loop, traj, p, model=model, settings={"mission": mission.upper(), "jump_order": jump_order,
-                                                                 **{k: v for k, v in parse_overrides(overrides).items()}})
+    summary = run_summary(loop, traj, p, model=model, settings={"mission": mission, "jump_order": jump_order,
+                                                                 **{k: v for k, v in parse_overrides(overrides).items()}},
+                          extras=spec.summary_extras)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -111,11 +123,11 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
     summary["files"] = [str(out_dir / f) for f in files]
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2, default=float))
     counts = ", ".join(f"{k}: {v['count']}" for k, v in summary["samplers"].items())
-    text = (f"{model} mission {mission.upper()}: {traj.termination.name} at t = {traj.t[-1]:g} s\n"
+    text = (f"{model} mission {mission}: {traj.termination.name} at t = {traj.t[-1]:g} s\n"
             f"samples {counts} (periodic at min tau: {summary['periodic_samples_at_min_tau']})\n"
             f"wrote {', '.join(summary['files'])}")
-    if "paper_example" in summary:
-        pe = summary["paper_example"]
+    if "residual_band_after_0.4s" in summary.get("model_facts", {}):
+        pe = summary["model_facts"]
         band = pe["residual_band_after_0.4s"]
         text += (f"\nresidual after 0.4 s in [{band[0]:.3f}, {band[1]:.3f}] km; q_c "
                  f"{'converged' if pe['q_c_converged'] else 'did not converge'} to A_c "

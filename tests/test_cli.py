@@ -28,9 +28,9 @@ def test_simulate_writes_arc_summary_and_figures(runner, tmp_path):
     assert data["samplers"]["commander"]["count"] == len(data["samplers"]["commander"]["instants"])
     assert data["samplers"]["commander"]["count"] < data["periodic_samples_at_min_tau"]
     assert data["termination"] == "END_OF_HORIZON" and data["dwell_time"]["holds"]
-    lo, hi = data["paper_example"]["residual_band_after_0.4s"]
+    lo, hi = data["model_facts"]["residual_band_after_0.4s"]
     assert 1.40 <= hi <= 1.50 and lo < 0.1        # the paper's band 0 .. 1.47 for k_p = 4
-    assert data["paper_example"]["q_c_converged"]
+    assert data["model_facts"]["q_c_converged"]
     for name in ("arc.npz", "summary.json", "states.png", "samples.png", "residual.png", "path.png"):
         assert (out / name).is_file()
     assert json.loads((out / "summary.json").read_text())["final_state"]["P"] == pytest.approx(data["final_state"]["P"])
@@ -42,13 +42,13 @@ def test_simulate_overrides_change_the_run(runner, tmp_path):
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert data["parameters"]["k_p"] == 40.0
-    assert data["paper_example"]["residual_band_after_0.4s"][1] < 0.2   # factor ~10 smaller
+    assert data["model_facts"]["residual_band_after_0.4s"][1] < 0.2   # factor ~10 smaller
 
 
 def test_tau_20_does_not_converge(runner, tmp_path):
     res = runner.invoke(main, ["simulate", "--tau", "20", "--out", str(tmp_path), "--no-figures", "--json"])
     assert res.exit_code == 0
-    assert not json.loads(res.output)["paper_example"]["q_c_converged"]
+    assert not json.loads(res.output)["model_facts"]["q_c_converged"]
 
 
 @pytest.mark.parametrize("args, message", [

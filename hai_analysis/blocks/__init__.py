@@ -1,7 +1,7 @@
 """Blocks: the paper's five subsystems, interface protocols, trigger rules and parameters."""
 
 from ._freeze import freeze
-from ._interfaces import InterfaceProtocol, custom_protocol, foh, zoh
+from ._interfaces import InterfaceProtocol, custom_protocol, direct, foh, zoh
 from ._parameters import Parameter, ParameterSet
 from ._subsystems import (
     CommanderInterface,
@@ -24,6 +24,7 @@ __all__ = [
     "SystemDynamics",
     "TriggerRule",
     "custom_protocol",
+    "direct",
     "foh",
     "freeze",
     "zoh",

@@ -25,6 +25,11 @@ readings are therefore supported, chosen per protocol by ``error``:
     whatever ``g`` does with the sample.  Default for custom protocols.
 
 ZOH and FOH use ``"state"``, where both readings coincide for ZOH.
+
+``"direct"`` (only :func:`direct`) is no sampler at all: the interface has no
+state and passes its input through continuously.  A loop whose commander
+interface is direct has one sampler (the classical event-triggered loop is
+this case: the controller is the "commander" and acts on the held status).
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ from .._errors import ModelDefinitionError, ModelDimensionError
 from ._freeze import as_column, empty, freeze, require_symbol
 from ._parameters import ParameterSet
 
-__all__ = ["InterfaceProtocol", "zoh", "foh", "custom_protocol", "ErrorReading"]
+__all__ = ["InterfaceProtocol", "zoh", "foh", "custom_protocol", "direct", "ErrorReading"]
 
 ErrorReading = Literal["state", "held"]
 _ERROR_READINGS = ("state", "held")
@@ -92,8 +97,15 @@ class InterfaceProtocol:
 
     @property
     def n_error(self) -> int:
-        """Dimension of the sampling error."""
+        """Dimension of the sampling error (0 for a direct interface)."""
+        if self.error == "direct":
+            return 0
         return self.n_state if self.error == "state" else self.n_input
+
+    @property
+    def is_direct(self) -> bool:
+        """Whether the interface passes its input through without sampling (:func:`direct`)."""
+        return self.error == "direct"
 
 
 def _build(
@@ -193,6 +205,37 @@ def foh(n: int, name: str = "FOH") -> InterfaceProtocol:
     m_plus = ca.vertcat((y - y_k) / (t - t_k), y, t)
     return _build(name, y, s, m, t, None, slope, ca.SX.zeros(m.numel()), y, m_plus,
                   lambda s0, y0, t0: ca.vertcat(ca.SX.zeros(n), s0, t0), names, "state")
+
+
+def direct(n: int, name: str = "direct") -> InterfaceProtocol:
+    """No sampler: the interface output is its input at every instant.
+
+    Only the commander interface may be direct; the loop then has a single
+    sampler (the status interface) and no commander timer or error.
+
+    Parameters
+    ----------
+    n : int
+        Dimension of the passed-through signal.
+    name : str
+        Protocol name.
+
+    Examples
+    --------
+    >>> d = direct(2)
+    >>> d.is_direct, d.n_state, d.n_input, d.n_error
+    (True, 0, 2, 0)
+    """
+    n = _positive(n, "direct dimension")
+    y, t = ca.SX.sym("y", n), ca.SX.sym("t")
+    s, m, p = empty(), empty(), empty()
+    ins, names = [y, s, m, t, p], ["y", "s", "m", "t", "p"]
+    flow = freeze(f"{name}_flow", ins, names, [empty(), empty()], ["ds", "dm"])
+    jump = freeze(f"{name}_jump", ins, names, [empty(), empty()], ["s_plus", "m_plus"])
+    err = freeze(f"{name}_error", [y, s, m], ["y", "s", "m"], [empty()], ["e"])
+    s0, y0, t0 = empty(), ca.SX.sym("y0", n), ca.SX.sym("t0")
+    init = freeze(f"{name}_initial_memory", [s0, y0, t0], ["s0", "y0", "t0"], [empty()], ["m0"])
+    return InterfaceProtocol(name, 0, n, (), "direct", flow, jump, err, init, None)
 
 
 def custom_protocol(

@@ -45,7 +45,7 @@ def _pvec(params: ParameterSet | None) -> ca.SX:
 
 def _names(given, n: int, stem: str) -> tuple[str, ...]:
     if given is None:
-        return tuple(f"{stem}_{k}" for k in range(n)) if n > 1 else (stem,)
+        return tuple(f"{stem}_{k}" for k in range(n)) if n != 1 else (stem,)
     given = tuple(given)
     if len(given) != n:
         raise ModelDimensionError(f"{len(given)} names given for the {n} components of {stem}")
@@ -90,8 +90,8 @@ class CommanderInterface:
 
     @property
     def n_r(self) -> int:
-        """Dimension of ``R``."""
-        return self.protocol.n_state
+        """Dimension of ``R`` (the passed-through ``Yc`` for a direct interface)."""
+        return self.protocol.n_input if self.protocol.is_direct else self.protocol.n_state
 
 
 @dataclass(frozen=True)

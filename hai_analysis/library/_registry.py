@@ -15,15 +15,46 @@ from typing import Callable, Mapping
 
 from .._errors import ParameterError
 from ..loop import ClosedLoop
-from ._search_rescue import mission_initial_state, search_and_rescue
-from ._search_rescue_params import MISSIONS, SearchRescueConfig
 
 __all__ = ["BuiltinModel", "MODELS", "resolve_model", "parse_overrides"]
 
 
 @dataclass(frozen=True)
 class BuiltinModel:
-    """A ready model: how to build it and how to start its missions."""
+    """A ready model: how to build it, how to start its missions, and its hooks.
+
+    Every layer above the library reads model-specific knowledge from these
+    hooks, never from a model's name.
+
+    Attributes
+    ----------
+    name, description : str
+    config_type : type
+        Frozen dataclass of structural settings (with ``with_overrides``).
+    build : callable
+        ``build(config) -> ClosedLoop``.
+    initial_state : callable
+        ``initial_state(loop, mission, params) -> z0``.
+    missions : tuple of str
+        Named initial conditions.
+    convergence : callable, optional
+        ``convergence(loop, params) -> (criterion, threshold, metric name)``
+        with ``criterion(traj, z0) -> (converged, metric)``: what "the loop
+        converged" means in sweeps and boundaries.  ``None``: distance of the
+        non-timer states to the loop's operating point.
+    summary_extras : callable, optional
+        ``summary_extras(loop, traj, params) -> dict`` added to a run summary
+        under the model's name.
+    certification : callable, optional
+        ``certification(config, params, options) -> CertificationProblem``:
+        the problem (manifold, hooks) the certificate is about; ``None``: the
+        general pipeline's defaults (an equilibrium found by Newton, dense
+        blocks, interval remainder bounds).
+    certify_options : tuple of str
+        Names of the options ``certification`` accepts (e.g. ``manifold``).
+    certifiable : str
+        What can be certified about the model (listed by ``models --json``).
+    """
 
     name: str
     description: str
@@ -31,13 +62,25 @@ class BuiltinModel:
     build: Callable[[object], ClosedLoop]
     initial_state: Callable[[ClosedLoop, str, object], object]
     missions: tuple[str, ...]
+    convergence: Callable | None = None
+    summary_extras: Callable | None = None
+    certification: Callable | None = None
+    certify_options: tuple[str, ...] = ()
+    certifiable: str = ""
 
 
-MODELS: Mapping[str, BuiltinModel] = {
-    "search_and_rescue": BuiltinModel(
-        "search_and_rescue", "the paper's swarm search-and-rescue example (10 agents, 10 survivors)",
-        SearchRescueConfig, search_and_rescue, mission_initial_state, tuple(MISSIONS)),
-}
+def _registry() -> dict[str, BuiltinModel]:
+    from ._search_rescue_hooks import SEARCH_AND_RESCUE
+    from ._tabuada_loop import TABUADA_MISSIONS, TabuadaConfig, tabuada_initial_state, tabuada_loop
+
+    tabuada = BuiltinModel(
+        "tabuada2007", "the classical one-sampler event-triggered loop of Tabuada (2007) as a ClosedLoop "
+        "(tau parameter 'tau')", TabuadaConfig, tabuada_loop, tabuada_initial_state, tuple(TABUADA_MISSIONS),
+        certifiable="one-sampler linear certificate (closed form and tight P(eta)), identical to the linear-loop path")
+    return {m.name: m for m in (SEARCH_AND_RESCUE, tabuada)}
+
+
+MODELS: Mapping[str, BuiltinModel] = _registry()
 
 
 def parse_overrides(items) -> dict[str, str]:

@@ -44,7 +44,8 @@ import numpy as np
 
 from .._errors import ParameterError
 
-__all__ = ["SearchRescueConfig", "MISSIONS", "Mission", "TAUS", "KP_VALUES", "HORIZON"]
+__all__ = ["SearchRescueConfig", "MISSIONS", "Mission", "TAUS", "KP_VALUES", "HORIZON", "CONVERGENCE_TOL",
+           "RESIDUAL_TRANSIENT_END"]
 
 #: The paper's minimum inter-sample times (s), ``tau = tau_p = tau_c``.
 TAUS = (0.1, 1.0, 20.0)
@@ -52,6 +53,10 @@ TAUS = (0.1, 1.0, 20.0)
 KP_VALUES = (4.0, 40.0)
 #: Simulation horizon of the paper's figures (s).
 HORIZON = 40.0
+#: ``q_c`` has converged when ``|P - P*|`` and ``|T - T*|`` at the end are below this.
+CONVERGENCE_TOL = 0.01
+#: End of the residual's initial transient (paper §IV-B: "from 0 to 0.4 s it converges") (s).
+RESIDUAL_TRANSIENT_END = 0.4
 
 TWO_PI = 2.0 * np.pi
 

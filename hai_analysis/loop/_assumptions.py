@@ -229,7 +229,8 @@ def check_assumptions(loop: ClosedLoop, points=None, *, params=None, t: float = 
     rows = range(len(zs))
     maps = {
         "f_r": (cp.flow, [[sig["Yc"][i], part["R"][i], part["m_r"][i], t, pa(cp)] for i in rows]),
-        "f_a": (dyn.f_a, [[part["R"][i], sig["E_a"][i], part["X"][i], pa(dyn)] for i in rows]),
+        "f_a": (dyn.f_a, [[(sig["Yc"] if cp.is_direct else part["R"])[i], sig["E_a"][i], part["X"][i], pa(dyn)]
+                          for i in rows]),
         "h_a": (dyn.h_a, [[part["X"][i], pa(dyn)] for i in rows]),
         "f_s": (sp.flow, [[sig["Ya"][i], part["S"][i], part["m_s"][i], t, pa(sp)] for i in rows]),
         "h_s": (st.h_s, [[part["S"][i], pa(st)] for i in rows]),
@@ -260,12 +261,15 @@ def check_assumptions(loop: ClosedLoop, points=None, *, params=None, t: float = 
         for name in conts:
             fun, args = maps[name]
             res.append(_convexity(num, block, name, fun, args, rng))
-    for name in ("V_p", "W_p", "V_c", "W_u"):
-        res.append(_continuity(7, "trigger functions", name, F[name]))
+    for smp in loop.samplers:
+        for name in (smp.V, smp.W):
+            res.append(_continuity(7, "trigger functions", name, F[name]))
     hy = loop.hybrid
-    for name, fun in (("F (closed-loop flow)", hy.flow), ("G1 (plant jump)", hy.jumps[0].jump_map),
-                      ("G2 (commander jump)", hy.jumps[1].jump_map), ("flow-set margins", hy.flow_margin),
-                      ("plant jump-set guard", hy.jumps[0].guard), ("commander jump-set guard", hy.jumps[1].guard)):
+    maps0 = [("F (closed-loop flow)", hy.flow), ("flow-set margins", hy.flow_margin)]
+    for smp in loop.samplers:
+        jc = hy.jumps[smp.index]
+        maps0 += [(f"{smp.jump} ({smp.name} jump)", jc.jump_map), (f"{smp.name} jump-set guard", jc.guard)]
+    for name, fun in maps0:
         r = _continuity(0, "closed loop", name, fun)
         res.append(r)
     flows = np.array([np.asarray(hy.flow(t, z, p)).ravel() for z in zs])

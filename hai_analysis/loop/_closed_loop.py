@@ -14,6 +14,12 @@ point or manifold; :mod:`hai_analysis.loop._offsets` builds them, with the
 error dynamics obtained by CasADi Jacobians.  Simulating in ``z`` is exact
 (the errors are functions of ``z``, recorded as outputs) and avoids drift.
 
+A loop whose commander interface is :func:`~hai_analysis.blocks.direct`
+has one sampler: ``R = Yc`` at every instant, and ``R``, ``m_r``, ``eta_c``
+are absent (the classical event-triggered loop).  :attr:`ClosedLoop.samplers`
+records the samplers (tau parameter, timer, jump map, trigger functions) for
+every layer above.
+
 Jump maps: ``G1`` (plant sampler, the status interface samples ``Ya``)
 updates ``S, m_s`` and resets ``eta_p``; ``G2`` (commander sampler, the
 intervention interface samples ``Yc``) updates ``R, m_r`` and resets
@@ -44,6 +50,7 @@ from ..blocks import (
 )
 from ..blocks._freeze import as_column, empty, freeze
 from ..simulate import HybridSystem, JumpComponent
+from ._samplers import Sampler, SamplerSet
 
 __all__ = ["ClosedLoop", "assemble", "SAMPLERS"]
 
@@ -63,9 +70,10 @@ class ClosedLoop:
     dynamics, status, performance, trust, commander : blocks
         The five subsystems.
     plant_trigger, commander_trigger : TriggerRule
-        Trigger rules of sampler 1 (plant) and sampler 2 (commander).
+        Trigger rules of sampler 1 (plant) and sampler 2 (commander;
+        ``None`` when the commander interface is direct).
     params : ParameterSet
-        All model parameters, including ``tau_p`` and ``tau_c``.
+        All model parameters, including the samplers' tau parameters.
     slices : mapping
         Slice of each part of ``z`` (keys ``X, S, m_s, P, T, R, m_r, eta_p, eta_c``).
     functions : mapping of str to casadi.Function
@@ -74,6 +82,9 @@ class ClosedLoop:
         ``Yc``, ``E_a``, ``E_c``, ``outputs``.
     hybrid : HybridSystem
         The hybrid system ``(C, f, D, G)`` for the simulator.
+    samplers : SamplerSet
+        The samplers in jump-component order (``loop.samplers["plant"].tau``
+        is the name of the plant sampler's tau parameter).
     """
 
     name: str
@@ -89,6 +100,15 @@ class ClosedLoop:
     functions: Mapping[str, ca.Function]
     hybrid: HybridSystem
     symbols: Mapping[str, ca.SX] = field(repr=False, default_factory=dict)
+    samplers: SamplerSet = field(default_factory=SamplerSet)
+
+    def tau_overrides(self, taus) -> dict[str, float]:
+        """Parameter overrides from ``{sampler name: tau}`` (or one number for every sampler)."""
+        return self.samplers.tau_overrides(taus)
+
+    def taus(self, params=None) -> dict[str, float]:
+        """``{sampler name: tau}`` of a parameter vector or overrides."""
+        return self.samplers.taus(self.params.names, self._p(params))
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -140,9 +160,12 @@ class ClosedLoop:
         Ys0 = np.asarray(self.status.h_s(S0, self._arg(self.status, p))).ravel()
         T0, P0 = self._sized(T0, "T"), self._sized(P0, "P")
         Yc0 = np.asarray(self.trust.h_c(Ys0, T0, self._arg(self.trust, p))).ravel()
-        R0 = Yc0 if R0 is None else self._sized(R0, "R")
-        mr0 = np.asarray(self.commander.protocol.initial_memory(R0, Yc0, t0)).ravel()
-        return np.concatenate([X0, S0, ms0, P0, T0, R0, mr0, [0.0, 0.0]])
+        if self.commander.protocol.is_direct:
+            R0 = mr0 = np.zeros(0)
+        else:
+            R0 = Yc0 if R0 is None else self._sized(R0, "R")
+            mr0 = np.asarray(self.commander.protocol.initial_memory(R0, Yc0, t0)).ravel()
+        return np.concatenate([X0, S0, ms0, P0, T0, R0, mr0, np.zeros(len(self.samplers))])
 
     def evaluate(self, name: str, t: float, z, params=None) -> np.ndarray:
         """Evaluate the named compiled Function at one point."""
@@ -204,7 +227,7 @@ def assemble(
     performance: PerformanceEstimation,
     trust: CommanderTrust,
     plant_trigger: TriggerRule,
-    commander_trigger: TriggerRule,
+    commander_trigger: TriggerRule | None,
     params: ParameterSet,
     outputs: Mapping[str, Callable[[Signals], ca.SX]] | None = None,
     jump_order: tuple[str, str] = SAMPLERS,
@@ -218,7 +241,9 @@ def assemble(
     commander, dynamics, status, performance, trust : blocks
         The subsystems (all built with ``params``).
     plant_trigger, commander_trigger : TriggerRule
-        Trigger rules; their ``tau`` names must be parameters.
+        Trigger rules; their ``tau`` names must be parameters.  With a
+        :func:`~hai_analysis.blocks.direct` commander interface the
+        commander trigger must be ``None`` (one sampler).
     params : ParameterSet
         The model's parameters.
     outputs : mapping, optional
@@ -237,24 +262,37 @@ def assemble(
     ModelDefinitionError
         If blocks use different parameter sets or a trigger is not scalar.
     """
+    if not isinstance(name, str) or not name.isidentifier():
+        fix = "".join(c if c.isalnum() else "_" for c in str(name)).lstrip("0123456789_") or "my_model"
+        raise ModelDefinitionError(f"model name {name!r} must be an identifier (letters, digits and underscores, "
+                                   f"not starting with a digit; CasADi names Functions after it). Fix: use {fix!r}")
     _check_params(params, dynamics, status, performance, trust, commander.protocol, status.protocol)
     _check_dims(commander, dynamics, status, performance, trust)
-    for rule in (plant_trigger, commander_trigger):
+    if status.protocol.is_direct:
+        raise ModelDefinitionError("the status interface cannot be direct: the plant sampler is the loop's sampler")
+    one = commander.protocol.is_direct
+    if one != (commander_trigger is None):
+        raise ModelDefinitionError("a direct commander interface has no sampler: give commander_trigger=None; "
+                                   "a sampled commander interface needs a commander_trigger")
+    rules = (plant_trigger,) if one else (plant_trigger, commander_trigger)
+    for rule in rules:
         if rule.tau not in params:
             raise ModelDefinitionError(f"trigger '{rule.name}' uses tau parameter {rule.tau!r}, which is not in the model")
+    if len({r.tau for r in rules}) != len(rules):
+        raise ModelDefinitionError(f"the two samplers share the tau parameter {plant_trigger.tau!r}; give each its own")
     if sorted(jump_order) != sorted(SAMPLERS):
         raise ModelDefinitionError(f"jump_order must be a permutation of {SAMPLERS}; got {jump_order}")
 
     sp, cp = status.protocol, commander.protocol
     sizes = dict(X=dynamics.n_x, S=sp.n_state, m_s=sp.n_memory, P=performance.f_p.size1_out(0),
-                 T=trust.f_c.size1_out(0), R=cp.n_state, m_r=cp.n_memory, eta_p=1, eta_c=1)
+                 T=trust.f_c.size1_out(0), R=cp.n_state, m_r=cp.n_memory, eta_p=1, eta_c=0 if one else 1)
     slices, start = {}, 0
     for part in _PARTS:
         slices[part] = slice(start, start + sizes[part])
         start += sizes[part]
     state_names = (dynamics.state_names + status.names + tuple(f"s.{m}" for m in sp.memory_names)
                    + performance.names + trust.names + commander.names
-                   + tuple(f"r.{m}" for m in cp.memory_names) + ("eta_p", "eta_c"))
+                   + tuple(f"r.{m}" for m in cp.memory_names) + (("eta_p",) if one else ("eta_p", "eta_c")))
     if len(set(state_names)) != len(state_names):
         raise ModelDefinitionError(f"state names clash across blocks: {state_names}")
 
@@ -267,25 +305,30 @@ def assemble(
     Ya = dynamics.h_a(pz["X"], arg(dynamics))
     Ys = status.h_s(pz["S"], arg(status))
     Yc = trust.h_c(Ys, pz["T"], arg(trust))
+    R_sig = Yc if one else pz["R"]               # a direct interface passes Yc through
     E_a, E_c = dynamics.env(t, arg(dynamics)), trust.env(t, arg(trust))
     e_m = sp.sampling_error(Ya, pz["S"], pz["m_s"])
-    e_u = cp.sampling_error(Yc, pz["R"], pz["m_r"])
-    sig = Signals(t=t, X=pz["X"], S=pz["S"], P=pz["P"], T=pz["T"], R=pz["R"], eta_p=pz["eta_p"],
+    e_u = empty() if one else cp.sampling_error(Yc, pz["R"], pz["m_r"])
+    sig = Signals(t=t, X=pz["X"], S=pz["S"], P=pz["P"], T=pz["T"], R=R_sig, eta_p=pz["eta_p"],
                   eta_c=pz["eta_c"], Ya=Ya, Ys=Ys, Yc=Yc, E_a=E_a, E_c=E_c, e_m=e_m, e_u=e_u, params=params)
 
     dS, dms = sp.flow(Ya, pz["S"], pz["m_s"], t, arg(sp))
-    dR, dmr = cp.flow(Yc, pz["R"], pz["m_r"], t, arg(cp))
-    flow = ca.vertcat(dynamics.f_a(pz["R"], E_a, pz["X"], arg(dynamics)), dS, dms,
+    dR, dmr = (empty(), empty()) if one else cp.flow(Yc, pz["R"], pz["m_r"], t, arg(cp))
+    timers = ca.DM.ones(sizes["eta_p"] + sizes["eta_c"])
+    flow = ca.vertcat(dynamics.f_a(R_sig, E_a, pz["X"], arg(dynamics)), dS, dms,
                       performance.f_p(Ys, pz["P"], arg(performance)),
-                      trust.f_c(pz["P"], E_c, pz["T"], arg(trust)), dR, dmr, 1, 1)
+                      trust.f_c(pz["P"], E_c, pz["T"], arg(trust)), dR, dmr, timers)
     S_plus, ms_plus = sp.jump(Ya, pz["S"], pz["m_s"], t, arg(sp))
-    R_plus, mr_plus = cp.jump(Yc, pz["R"], pz["m_r"], t, arg(cp))
     G1 = ca.vertcat(pz["X"], S_plus, ms_plus, pz["P"], pz["T"], pz["R"], pz["m_r"], 0, pz["eta_c"])
-    G2 = ca.vertcat(pz["X"], pz["S"], pz["m_s"], pz["P"], pz["T"], R_plus, mr_plus, pz["eta_p"], 0)
+    jumps_z = {"G1": G1}
+    if not one:
+        R_plus, mr_plus = cp.jump(Yc, pz["R"], pz["m_r"], t, arg(cp))
+        jumps_z["G2"] = ca.vertcat(pz["X"], pz["S"], pz["m_s"], pz["P"], pz["T"], R_plus, mr_plus, pz["eta_p"], 0)
 
     trig = {}
-    for rule, (vn, wn), e, eta in ((plant_trigger, ("V_p", "W_p"), e_m, pz["eta_p"]),
-                                   (commander_trigger, ("V_c", "W_u"), e_u, pz["eta_c"])):
+    roles = ((plant_trigger, ("V_p", "W_p"), e_m, pz["eta_p"]),
+             (commander_trigger, ("V_c", "W_u"), e_u, pz["eta_c"]))[: len(rules)]
+    for rule, (vn, wn), e, eta in roles:
         V, W = as_column(rule.V(sig), vn), as_column(rule.W(e), wn)
         if V.numel() != 1 or W.numel() != 1:
             raise ModelDefinitionError(f"trigger '{rule.name}': V and W must be scalar")
@@ -298,25 +341,29 @@ def assemble(
     for k, v in extra.items():
         if v.numel() != 1:
             raise ModelDefinitionError(f"output {k!r} must be scalar; got {v.numel()} entries")
+    vw_names = tuple(n for vn_wn, _e, _eta in ((r[1], r[2], r[3]) for r in roles) for n in vn_wn)
     out_names = (dynamics.output_names + status.output_names + trust.output_names
                  + tuple(f"e_m_{k}" for k in range(e_m.numel())) + tuple(f"e_u_{k}" for k in range(e_u.numel()))
-                 + ("V_p", "W_p", "V_c", "W_u") + tuple(extra))
-    y = ca.vertcat(Ya, Ys, Yc, e_m, e_u, trig["V_p"], trig["W_p"], trig["V_c"], trig["W_u"], *extra.values())
+                 + vw_names + tuple(extra))
+    y = ca.vertcat(Ya, Ys, Yc, e_m, e_u, *(trig[k] for k in vw_names), *extra.values())
 
     ins, names = [t, z, p], ["t", "z", "p"]
     F = {k: freeze(k, ins, names, [v], [k]) for k, v in dict(
-        flow=flow, G1=G1, G2=G2, V_p=trig["V_p"], W_p=trig["W_p"], V_c=trig["V_c"], W_u=trig["W_u"],
+        flow=flow, **jumps_z, **{k: trig[k] for k in vw_names},
         e_m=e_m, e_u=e_u, Ya=Ya, Ys=Ys, Yc=Yc, E_a=E_a, E_c=E_c, outputs=y).items()}
-    guards = {s: freeze(f"guard_{s}", ins, names, [trig["guard_" + v]], ["d"]) for s, v in zip(SAMPLERS, ("V_p", "V_c"))}
-    margin = freeze("flow_margin", ins, names, [ca.vertcat(trig["margin_V_p"], trig["margin_V_c"])], ["c"])
+    record = SamplerSet([Sampler(nm, rule.tau, timer, jm, vn, wn, en, k) for k, (nm, rule, timer, jm, (vn, wn), en)
+                         in enumerate(zip(SAMPLERS, rules, ("eta_p", "eta_c"), ("G1", "G2"),
+                                          (("V_p", "W_p"), ("V_c", "W_u")), ("e_m", "e_u")))])
+    guards = {smp.name: freeze(f"guard_{smp.name}", ins, names, [trig["guard_" + smp.V]], ["d"]) for smp in record}
+    margin = freeze("flow_margin", ins, names, [ca.vertcat(*(trig["margin_" + smp.V] for smp in record))], ["c"])
+    order = tuple(SAMPLERS.index(s) for s in jump_order) if not one else (0,)
     hybrid = HybridSystem(
         name=name, state_names=state_names, flow=F["flow"],
-        jumps=(JumpComponent("plant", guards["plant"], F["G1"]), JumpComponent("commander", guards["commander"], F["G2"])),
+        jumps=tuple(JumpComponent(smp.name, guards[smp.name], F[smp.jump]) for smp in record),
         flow_margin=margin, param_names=params.names, param_values=params.defaults,
-        outputs=F["outputs"], output_names=out_names,
-        jump_order=tuple(SAMPLERS.index(s) for s in jump_order),
+        outputs=F["outputs"], output_names=out_names, jump_order=order,
     )
     symbols = MappingProxyType(dict(t=t, z=z, p=p, **{f"sig_{k}": v for k, v in
                                                      dict(Ya=Ya, Ys=Ys, Yc=Yc, e_m=e_m, e_u=e_u).items()}))
     return ClosedLoop(name, dynamics, status, performance, trust, commander, plant_trigger, commander_trigger,
-                      params, MappingProxyType(slices), MappingProxyType(F), hybrid, symbols)
+                      params, MappingProxyType(slices), MappingProxyType(F), hybrid, symbols, record)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DwellTimeCheck", "check_dwell_time"]
+__all__ = ["DwellTimeCheck", "check_dwell_time", "loop_dwell_time"]
 
 #: Slack allowed for event location in time (s).
 TIME_TOL = 1e-9
@@ -60,16 +60,17 @@ class DwellTimeCheck:
     witness: tuple | None
 
 
-def check_dwell_time(traj, tau_p: float, tau_c: float, timer_names=("eta_p", "eta_c"),
+def check_dwell_time(traj, *taus: float, timer_names=("eta_p", "eta_c"),
                      samplers=("plant", "commander")) -> DwellTimeCheck:
     """Check timers at jumps and the bound ``j <= t / tau_a + 1`` on an arc.
 
     Parameters
     ----------
     traj : HybridTrajectory
-        A simulated arc of a two-sampler loop.
-    tau_p, tau_c : float
-        Minimum inter-sample times used in the run.
+        A simulated arc of a loop with one or two samplers.
+    *taus : float
+        Minimum inter-sample times used in the run, one per sampler in the
+        order of ``samplers`` (``tau_p, tau_c`` for the paper's loop).
     timer_names, samplers : tuple of str
         Names of the timer states and of the jump components, in the same order.
 
@@ -77,10 +78,12 @@ def check_dwell_time(traj, tau_p: float, tau_c: float, timer_names=("eta_p", "et
     -------
     DwellTimeCheck
     """
-    tau_a = min(tau_p, tau_c) / 2.0
+    if not taus or len(taus) > len(samplers):
+        raise ValueError(f"give one tau per sampler ({len(samplers)} at most); got {len(taus)}")
+    tau_a = min(taus) / 2.0
     holds = True
     mins = {}
-    for name, timer, tau in zip(samplers, timer_names, (tau_p, tau_c)):
+    for name, timer, tau in zip(samplers, timer_names, taus):
         idx = traj.state_names.index(timer)
         sel = traj.sample_component == traj.component_names.index(name)
         before = traj.sample_x_before[sel, idx] if np.any(sel) else np.array([np.inf])
@@ -100,3 +103,10 @@ def check_dwell_time(traj, tau_p: float, tau_c: float, timer_names=("eta_p", "et
     ok = initial >= -tol and worst >= -tol
     return DwellTimeCheck(bool(holds and ok), mins, initial, float(worst), float(worst - 1.0),
                           None if ok else witness)
+
+
+def loop_dwell_time(loop, traj, params=None) -> DwellTimeCheck:
+    """:func:`check_dwell_time` with the samplers, timers and taus read from ``loop.samplers``."""
+    taus = loop.taus(params)
+    return check_dwell_time(traj, *taus.values(), timer_names=tuple(s.timer for s in loop.samplers),
+                            samplers=tuple(taus))

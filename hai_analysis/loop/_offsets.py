@@ -48,6 +48,9 @@ class OperatingPoint:
         interface state is not determined by the error).
     label : str
         What the point is (stated in every result relative to it).
+    residual : float
+        Largest equilibrium-equation residual where the point was computed
+        (:func:`find_operating_point`); ``nan`` when it was given.
     """
 
     X: object
@@ -56,6 +59,7 @@ class OperatingPoint:
     T: np.ndarray
     R: np.ndarray
     label: str = "operating point"
+    residual: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,8 @@ class OffsetCoordinates:
     flow : casadi.Function
         ``(t, q, p) -> dq/dt`` (chain rule).
     G1, G2 : casadi.Function
-        ``(t, q, p) -> q+`` for the plant and commander samplers.
+        ``(t, q, p) -> q+`` for the plant and commander samplers (``G2`` is
+        ``None`` for a one-sampler loop).
     operating_point : OperatingPoint
     """
 
@@ -83,8 +88,12 @@ class OffsetCoordinates:
     from_q: ca.Function
     flow: ca.Function
     G1: ca.Function
-    G2: ca.Function
+    G2: ca.Function | None
     operating_point: OperatingPoint
+
+    def jump(self, sampler: str) -> ca.Function:
+        """The jump map in ``q`` of the sampler named ``sampler`` (``"plant"`` or ``"commander"``)."""
+        return self.G1 if sampler == "plant" else self.G2
 
     @property
     def plant_slice(self) -> slice:
@@ -125,7 +134,8 @@ def offset_coordinates(loop: ClosedLoop, op: OperatingPoint) -> OffsetCoordinate
         Xs_expr = op.X(t, p)
     else:
         Xs_expr = _const(op.X, n["X"], "X")
-    S_star, R_star = _const(op.S, n["S"], "S"), _const(op.R, n["R"], "R")
+    S_star = _const(op.S, n["S"], "S")
+    R_star = _const(op.R if n["R"] else [], n["R"], "R")
     Pc = ca.vertcat(_const(op.P, n["P"], "P"), _const(op.T, n["T"], "T"))
     zp = {k: z[s] for k, s in sl.items()}
     e_m, e_u = loop.symbols["sig_e_m"], loop.symbols["sig_e_u"]
@@ -137,7 +147,7 @@ def offset_coordinates(loop: ClosedLoop, op: OperatingPoint) -> OffsetCoordinate
     if cp.error == "held":
         w_c = ca.vertcat(zp["R"] - R_star, zp["m_r"][: cp.n_memory - cp.n_input])
     else:
-        w_c = zp["m_r"]
+        w_c = zp["m_r"]                       # empty for a direct interface
     parts = dict(x_p=zp["X"] - Xs_expr, e_m=e_m, eta_p=zp["eta_p"], w_p=w_p,
                  x_c=ca.vertcat(zp["P"], zp["T"]) - Pc, e_u=e_u, eta_c=zp["eta_c"], w_c=w_c)
     slices, start = {}, 0
@@ -161,7 +171,9 @@ def offset_coordinates(loop: ClosedLoop, op: OperatingPoint) -> OffsetCoordinate
     PT = qp["x_c"] + Pc
     Pv, Tv = PT[: n["P"]], PT[n["P"]:]
     Yc = loop.trust.h_c(loop.status.h_s(S, P_), Tv, P_)
-    if cp.error == "held":
+    if cp.is_direct:
+        R, m_r = empty(), empty()
+    elif cp.error == "held":
         R = qp["w_c"][: n["R"]] + R_star
         m_r = ca.vertcat(qp["w_c"][n["R"]:], qp["e_u"] + Yc)
     else:
@@ -187,18 +199,21 @@ def offset_coordinates(loop: ClosedLoop, op: OperatingPoint) -> OffsetCoordinate
         w_p_dot = ca.vertcat(dz["S"], dz["m_s"][: sp.n_memory - sp.n_input])
     else:
         e_m_dot, w_p_dot = dz["S"] - Ya_dot, dz["m_s"]
-    if cp.error == "held":
+    if cp.is_direct:
+        e_u_dot, w_c_dot = empty(), empty()
+    elif cp.error == "held":
         e_u_dot = dz["m_r"][cp.n_memory - cp.n_input:] - Yc_dot
         w_c_dot = ca.vertcat(dz["R"], dz["m_r"][: cp.n_memory - cp.n_input])
     else:
         e_u_dot, w_c_dot = dz["R"] - Yc_dot, dz["m_r"]
-    dq = ca.vertcat(dz["X"] - Xs_dot, e_m_dot, 1, w_p_dot, ca.vertcat(dz["P"], dz["T"]), e_u_dot, 1, w_c_dot)
+    timer_c = ca.DM.ones(n["eta_c"])
+    dq = ca.vertcat(dz["X"] - Xs_dot, e_m_dot, 1, w_p_dot, ca.vertcat(dz["P"], dz["T"]), e_u_dot, timer_c, w_c_dot)
     flow = freeze("flow_q", [t, q, p], ["t", "q", "p"], [dq], ["dq"])
     jumps = {}
-    for k in ("G1", "G2"):
-        zq = loop.functions[k](t, z_of_q, p)
-        jumps[k] = freeze(f"{k}_q", [t, q, p], ["t", "q", "p"], [to_q(t, zq, p)], ["q_plus"])
-    return OffsetCoordinates(names, MappingProxyType(slices), to_q, from_q, flow, jumps["G1"], jumps["G2"], op)
+    for smp in loop.samplers:
+        zq = loop.functions[smp.jump](t, z_of_q, p)
+        jumps[smp.jump] = freeze(f"{smp.jump}_q", [t, q, p], ["t", "q", "p"], [to_q(t, zq, p)], ["q_plus"])
+    return OffsetCoordinates(names, MappingProxyType(slices), to_q, from_q, flow, jumps["G1"], jumps.get("G2"), op)
 
 
 def find_operating_point(loop: ClosedLoop, z_guess, *, t: float = 0.0, params=None,
@@ -219,19 +234,19 @@ def find_operating_point(loop: ClosedLoop, z_guess, *, t: float = 0.0, params=No
     sl = loop.slices
     n_free = sl["m_r"].stop
     zf = ca.SX.sym("zf", n_free)
-    zfull = ca.vertcat(zf, 0, 0)
+    zfull = ca.vertcat(zf, ca.DM.zeros(len(loop.samplers)))
     p = loop._p(params)
     f = loop.functions["flow"](t, zfull, p)
-    g1, g2 = loop.functions["G1"](t, zfull, p), loop.functions["G2"](t, zfull, p)
+    g = {smp.jump: loop.functions[smp.jump](t, zfull, p) for smp in loop.samplers}
     res = []
     for part in ("X", "S", "m_s", "P", "T", "R", "m_r"):
         s = sl[part]
         if part in ("X", "P", "T"):
             res.append(f[s])
         elif part in ("S", "m_s"):
-            res.append(zfull[s] - g1[s])
-        else:
-            res.append(zfull[s] - g2[s])
+            res.append(zfull[s] - g["G1"][s])
+        elif s.stop > s.start:
+            res.append(zfull[s] - g["G2"][s])
     G = ca.Function("op", [zf], [ca.vertcat(*res)])
     guess = np.asarray(z_guess, dtype=float).ravel()[:n_free]
     try:
@@ -248,4 +263,5 @@ def find_operating_point(loop: ClosedLoop, z_guess, *, t: float = 0.0, params=No
             f"operating point search for '{loop.name}' did not converge. If the plant is driven by a "
             "time-varying input it has no equilibrium: pass the manifold X*(t) to OperatingPoint.")
     part = {k: sol[sl[k]] for k in ("X", "S", "P", "T", "R")}
-    return OperatingPoint(part["X"], part["S"], part["P"], part["T"], part["R"], label=label)
+    residual = float(np.max(np.abs(np.asarray(G(sol))), initial=0.0))
+    return OperatingPoint(part["X"], part["S"], part["P"], part["T"], part["R"], label=label, residual=residual)

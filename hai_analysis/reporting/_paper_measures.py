@@ -12,6 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..library._search_rescue_params import CONVERGENCE_TOL  # noqa: F401 - re-exported
 from ._paper_runs import PaperRuns, RunKey
 
 __all__ = ["MissionResult", "ResidualBand", "PAPER_NUMBERS", "CONVERGENCE_TOL", "SETTLE_WINDOW",
@@ -30,8 +31,6 @@ PAPER_NUMBERS: Mapping[str, Any] = MappingProxyType({
     "plant_retriggers_after_s": 5.0,
 })
 
-#: ``q_c`` has converged when ``|P - P*|`` and ``|T - T*|`` at the end are below this.
-CONVERGENCE_TOL = 0.01
 #: Width of the final window in which ``q_c`` must be settled (s).
 SETTLE_WINDOW = 5.0
 #: ``q_c`` is settled when ``|dP/dt|`` and ``|dT/dt|`` stay below this over the final window (1/s),

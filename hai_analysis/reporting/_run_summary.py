@@ -2,9 +2,9 @@
 
 The summary is JSON-ready: sample instants and counts per sampler against
 periodic sampling at ``min(tau_p, tau_c)``, the final state by name, the
-termination cause, the dwell-time check and, for the paper's example, the
-residual band and the convergence verdict of ``q_c`` relative to the named
-equilibrium ``A_c`` (:func:`~hai_analysis.reporting.commander_equilibrium`).
+termination cause, the dwell-time check and the model's own facts from its
+``summary_extras`` hook (for the paper's example: the residual band and the
+convergence verdict of ``q_c`` relative to the named equilibrium ``A_c``).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .._atomic import atomic_write
-from ..loop import ClosedLoop, check_dwell_time
+from ..loop import ClosedLoop, loop_dwell_time
 from ._paper_measures import CONVERGENCE_TOL
 from ._paper_measures import RESIDUAL_TRANSIENT_END as RESIDUAL_FROM
 from ..simulate import HybridTrajectory
@@ -34,7 +34,7 @@ def atomic_write_text(path: Path, text: str) -> Path:
 
 
 def run_summary(loop: ClosedLoop, traj: HybridTrajectory, params: np.ndarray, *,
-                model: str, settings: Mapping[str, Any] | None = None) -> dict:
+                model: str, settings: Mapping[str, Any] | None = None, extras=None) -> dict:
     """JSON-ready summary of one run.
 
     Parameters
@@ -44,22 +44,25 @@ def run_summary(loop: ClosedLoop, traj: HybridTrajectory, params: np.ndarray, *,
     params : numpy.ndarray
         Parameter vector of the run.
     model : str
-        Model name (for the paper's example the residual and ``q_c`` verdict are added).
+        Model name (echoed).
     settings : mapping, optional
         Structural settings used (echoed).
+    extras : callable, optional
+        A model's ``summary_extras(loop, traj, params) -> dict`` hook (see
+        :class:`~hai_analysis.library.BuiltinModel`); its result is stored
+        under ``model_facts``.
 
     Returns
     -------
     dict
     """
     names = loop.params.names
-    tau_p, tau_c = float(params[names.index("tau_p")]), float(params[names.index("tau_c")])
-    period = min(tau_p, tau_c)
+    taus = loop.taus(params)
     samplers = {}
     for name in traj.component_names:
         times = traj.sample_times(name)
-        samplers[name] = {"count": int(times.size), "instants": times.tolist()}
-    dwell = check_dwell_time(traj, tau_p, tau_c)
+        samplers[name] = {"count": int(times.size), "instants": times.tolist(), "tau": taus.get(name)}
+    dwell = loop_dwell_time(loop, traj, params)
     out: dict[str, Any] = {
         "model": model,
         "settings": dict(settings or {}),
@@ -68,28 +71,13 @@ def run_summary(loop: ClosedLoop, traj: HybridTrajectory, params: np.ndarray, *,
         "termination": traj.termination.name,
         "message": traj.message,
         "samplers": samplers,
-        "periodic_samples_at_min_tau": traj.periodic_sample_count(period),
+        "periodic_samples_at_min_tau": traj.periodic_sample_count(min(taus.values())),
         "final_state": dict(zip(traj.state_names, map(float, traj.x[-1]))),
         "dwell_time": {"holds": dwell.holds, "min_timer_at_jump": dwell.min_timer_at_jump,
                        "initial_margin": dwell.initial_margin, "pairwise_margin": dwell.worst_margin},
     }
-    if model == "search_and_rescue":
-        from ..library import commander_equilibrium
-
-        res, t = traj.output("residual"), traj.t
-        after = t >= RESIDUAL_FROM
-        P_star, T_star, R_star = commander_equilibrium(loop, dict(zip(names, params)))
-        dP, dT = abs(traj.state("P")[-1] - P_star), abs(traj.state("T")[-1] - T_star)
-        out["paper_example"] = {
-            "residual_band_after_0.4s": [float(res[after].min()), float(res[after].max())] if after.any() else None,
-            "A_c": {"P_star": P_star, "T_star": T_star, "R_star": R_star,
-                    "meaning": "commander equilibrium with every survivor found (our reading; the paper leaves it unnamed)"},
-            "q_c_distance_to_A_c": {"P": float(dP), "T": float(dT), "e_u": float(abs(traj.output("e_u_0")[-1]))},
-            "q_c_converged": bool(max(dP, dT) <= CONVERGENCE_TOL),
-            "convergence_tolerance": CONVERGENCE_TOL,
-            "X_star": "not the reference: A_p holds only relative to the forced steady-state motion; "
-                      "the residual band is that motion's tracking error",
-        }
+    if extras is not None:
+        out["model_facts"] = extras(loop, traj, params)
     return out
 
 
@@ -97,9 +85,10 @@ def run_figures(loop: ClosedLoop, traj: HybridTrajectory, out_dir: Path, *, mode
                 survivors=None) -> list[Path]:
     """Write the figures of one run into ``out_dir``.
 
-    ``states.png`` (P, T, R), ``samples.png`` (sample instants) and, for the
-    paper's example, ``residual.png`` and ``path.png`` (centroid path, final
-    agent positions and the survivors).  Files are written atomically.
+    ``states.png`` (P, T, R), ``samples.png`` (sample instants) and, for a
+    loop with a ``residual`` output and centroid outputs (the swarm models),
+    ``residual.png`` and ``path.png`` (centroid path, final agent positions
+    and the ``survivors``, if given).  Files are written atomically.
 
     Returns
     -------
@@ -132,7 +121,7 @@ def run_figures(loop: ClosedLoop, traj: HybridTrajectory, out_dir: Path, *, mode
         ax.set_title("sample instants")
         fig.tight_layout()
         save(fig, "samples.png")
-        if model == "search_and_rescue":
+        if {"residual", "centroid_x", "centroid_y"} <= set(traj.output_names):
             fig, ax = plt.subplots()
             traj.plot(["residual"], ax=ax)
             ax.set_xlabel("t [s]")

@@ -1,0 +1,62 @@
+"""The paper's example as a registered built-in model, with its hooks.
+
+Model-specific knowledge reaches the upper layers only through these hooks
+(see :class:`~hai_analysis.library.BuiltinModel`):
+
+* ``convergence``: ``q_c`` has converged when ``max(|P - P*|, |T - T*|)`` at
+  the horizon is at most :data:`CONVERGENCE_TOL`, with ``A_c = (P*, T*)``
+  the commander equilibrium with every survivor found;
+* ``summary_extras``: the residual band after the transient, ``A_c`` and the
+  verdict of ``q_c``, and the honest statement of what ``X*`` is;
+* ``certification``: the certification problem (manifold, symmetry
+  reduction, proved cohesion bound), :mod:`._search_rescue_problem`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._registry import BuiltinModel
+from ._search_rescue import mission_initial_state, search_and_rescue
+from ._search_rescue_equilibrium import commander_equilibrium
+from ._search_rescue_params import CONVERGENCE_TOL, MISSIONS, RESIDUAL_TRANSIENT_END, SearchRescueConfig
+
+__all__ = ["SEARCH_AND_RESCUE", "commander_convergence", "paper_summary"]
+
+
+def commander_convergence(loop, params, tol: float = CONVERGENCE_TOL):
+    """``(criterion, tol, metric)``: ``max(|P - P*|, |T - T*|) <= tol`` at the horizon."""
+    P_star, T_star, _ = commander_equilibrium(loop, dict(params or {}))
+
+    def criterion(traj, z0) -> tuple[bool, float]:
+        d = float(max(abs(traj.state("P")[-1] - P_star), abs(traj.state("T")[-1] - T_star)))
+        return bool(traj.success and np.isfinite(d) and d <= tol), d
+
+    return criterion, tol, "max(|P-P*|, |T-T*|) at horizon"
+
+
+def paper_summary(loop, traj, params) -> dict:
+    """The example's part of a run summary (residual band, ``A_c``, verdict of ``q_c``)."""
+    names = loop.params.names
+    res, t = traj.output("residual"), traj.t
+    after = t >= RESIDUAL_TRANSIENT_END
+    P_star, T_star, R_star = commander_equilibrium(loop, dict(zip(names, params)))
+    dP, dT = abs(traj.state("P")[-1] - P_star), abs(traj.state("T")[-1] - T_star)
+    return {
+        "residual_band_after_0.4s": [float(res[after].min()), float(res[after].max())] if after.any() else None,
+        "A_c": {"P_star": P_star, "T_star": T_star, "R_star": R_star,
+                "meaning": "commander equilibrium with every survivor found (our reading; the paper leaves it unnamed)"},
+        "q_c_distance_to_A_c": {"P": float(dP), "T": float(dT), "e_u": float(abs(traj.output("e_u_0")[-1]))},
+        "q_c_converged": bool(max(dP, dT) <= CONVERGENCE_TOL),
+        "convergence_tolerance": CONVERGENCE_TOL,
+        "X_star": "not the reference: A_p holds only relative to the forced steady-state motion; "
+                  "the residual band is that motion's tracking error",
+    }
+
+
+SEARCH_AND_RESCUE = BuiltinModel(
+    "search_and_rescue", "the paper's swarm search-and-rescue example (10 agents, 10 survivors)",
+    SearchRescueConfig, search_and_rescue, mission_initial_state, tuple(MISSIONS),
+    convergence=commander_convergence, summary_extras=paper_summary,
+    certifiable="two-sampler small-gain certificate relative to the forced steady-state motion (or the reference "
+                "with controller=feedforward), local on |x_p| <= 0.1 km; the reference itself is not certified")
