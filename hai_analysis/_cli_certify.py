@@ -1,10 +1,12 @@
-"""Command line, certificate part: ``certify``, ``tau-bounds``, ``verify``.
+"""Command line, certificate part: ``certify``, ``tau-bounds``, ``verify``, ``validate``.
 
-MODEL is the name of a built-in model (``search_and_rescue``) or the path of
-a data file (JSON or TOML) describing a linear sampled-data loop with keys
+MODEL is the name of a built-in model (``hai-analysis models``) or the path
+of a data file (JSON or TOML) describing a linear sampled-data loop with keys
 ``A``, ``B``, ``K`` (and optionally ``C``, ``name``): data only, nothing is
-imported or evaluated.  Exit codes: 0 certified / accepted, 1 not certified
-/ rejected, 2 bad input.
+imported or evaluated.  Every built-in model goes through the general
+pipeline with its registered hooks; no command branches on a model's name.
+Exit codes: 0 certified / accepted / passed, 1 not certified / rejected /
+failed, 2 bad input.
 """
 
 from __future__ import annotations
@@ -21,8 +23,6 @@ from ._cli_common import fail as _fail
 from ._errors import HaiError
 
 
-
-
 def _is_file_model(model: str) -> bool:
     return Path(model).suffix.lower() in (".json", ".toml")
 
@@ -35,22 +35,75 @@ def _linear(model: str):
     return LinearLoop.from_file(model)
 
 
-def _sr_config(overrides):
-    from .library import parse_overrides, resolve_model
-
-    _spec, config, loop, params = resolve_model("search_and_rescue", parse_overrides(overrides))
-    return config, params
-
-
-def _tau_pair(tau, tau_p, tau_c):
+def _requested(loop, tau, tau_p, tau_c):
+    """``{sampler name: tau}`` from --tau / --tau-p / --tau-c, checked against the loop's samplers."""
     if tau is not None and (tau_p is not None or tau_c is not None):
         raise click.UsageError("give either --tau or --tau-p/--tau-c, not both")
-    if (tau_p is None) != (tau_c is None):
-        raise click.UsageError("give both --tau-p and --tau-c")
     if tau is not None:
-        return tau, tau
-    return tau_p, tau_c
+        req = {name: tau for name in loop.samplers.names}
+    else:
+        req = {k: v for k, v in (("plant", tau_p), ("commander", tau_c)) if v is not None}
+        if req and set(req) != set(loop.samplers.names):
+            raise click.UsageError(f"give both --tau-p and --tau-c (or --tau) for {loop.name}'s samplers "
+                                   f"{', '.join(loop.samplers.names)}")
+    for v in req.values():
+        if not v > 0:
+            raise click.UsageError(f"tau values must be positive; got {v}")
+    return req or None
 
+
+def _options(spec, items, manifold, no_hooks):
+    from .library import parse_overrides
+
+    opts = dict(parse_overrides(items))
+    if manifold is not None:
+        opts["manifold"] = manifold
+    if no_hooks:
+        opts["hooks"] = False
+    typed = {}
+    for k, v in opts.items():
+        if isinstance(v, str) and v.lower() in ("true", "false"):
+            v = v.lower() == "true"
+        elif isinstance(v, str):
+            try:
+                v = float(v)
+            except ValueError:
+                pass
+        typed[k] = v
+    unknown = set(typed) - set(spec.certify_options)
+    if unknown:
+        raise click.UsageError(f"{spec.name} has no certify option(s) {sorted(unknown)}; its options: "
+                               f"{', '.join(spec.certify_options) or 'none'}")
+    return typed
+
+
+def _builtin(model, overrides, mode, items, manifold, no_hooks, region, tau, tau_p, tau_c):
+    from .library import MODELS, builtin_problem, parse_overrides, resolve_model
+
+    if model not in MODELS:
+        raise click.UsageError(f"unknown model {model!r}: give a built-in model ({', '.join(MODELS)}) or a "
+                               ".json/.toml loop file")
+    spec, config, loop, params = resolve_model(model, parse_overrides(overrides))
+    taus = _requested(loop, tau, tau_p, tau_c)
+    return builtin_problem(spec, config, params, _options(spec, items, manifold, no_hooks), mode=mode, taus=taus,
+                           region_radius=region)
+
+
+def _certify_options(fn):
+    for opt in reversed([
+        click.option("--mode", type=click.Choice(["design", "check"]), default="design", show_default=True,
+                     help="design: search V_i and derive the trigger; check: keep the model's own trigger functions."),
+        click.option("--method", type=click.Choice(["tight", "closed-form"]), default="tight", show_default=True,
+                     help="Method for a one-sampler linear loop (loop file or built-in)."),
+        click.option("--manifold", default=None, help="Shorthand for --option manifold=NAME (models that have it)."),
+        click.option("--option", "items", multiple=True, metavar="NAME=VALUE",
+                     help="A certify option of the model (see `hai-analysis models --json`)."),
+        click.option("--no-hooks", is_flag=True, help="Ignore the model's hooks: dense blocks, interval bounds."),
+        click.option("--region-radius", type=float, default=None, help="Radius of the certified region."),
+        click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE", help="Parameter or setting override."),
+    ]):
+        fn = opt(fn)
+    return fn
 
 
 def register(main: click.Group) -> None:
@@ -58,42 +111,33 @@ def register(main: click.Group) -> None:
 
     @main.command()
     @click.argument("model")
-    @click.option("--mode", type=click.Choice(["design", "check"]), default="design", show_default=True,
-                  help="design: search V_i and derive the trigger; check: use the model's own trigger functions.")
-    @click.option("--manifold", "manifold_kind", type=click.Choice(["forced", "reference"]), default="forced",
-                  show_default=True, help="X* the certificate is relative to (built-in example).")
-    @click.option("--method", type=click.Choice(["closed-form", "tight"]), default="tight", show_default=True,
-                  help="Method for a linear loop file.")
-    @click.option("--tau", type=float, default=None, help="Certify tau_p = tau_c = TAU [s].")
-    @click.option("--tau-p", type=float, default=None, help="Requested tau_p [s].")
-    @click.option("--tau-c", type=float, default=None, help="Requested tau_c [s].")
-    @click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE", help="Parameter or setting override.")
+    @_certify_options
+    @click.option("--tau", type=float, default=None, help="Check this tau for every sampler [s].")
+    @click.option("--tau-p", type=float, default=None, help="Requested tau of the plant sampler [s].")
+    @click.option("--tau-c", type=float, default=None, help="Requested tau of the commander sampler [s].")
     @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
                   help="Write the certificate (JSON) here.")
     @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON.")
-    def certify(model, mode, manifold_kind, method, tau, tau_p, tau_c, overrides, out, as_json):
+    def certify(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau, tau_p, tau_c, out,
+                as_json):
         """Certify MODEL: tau bounds with a checkable certificate, or 'not certified' and why."""
+        from .certify import CertifySettings, certify_linear
+        from .certify import certify as run
+
         try:
-            tp, tc = _tau_pair(tau, tau_p, tau_c)
-            for v in (tp, tc):
-                if v is not None and not v > 0:
-                    raise click.UsageError(f"tau values must be positive; got {v}")
+            if region_radius is not None and not region_radius > 0:
+                raise click.UsageError(f"--region-radius must be positive; got {region_radius}")
             if _is_file_model(model):
-                from .certify import certify_linear
-
-                if tp is not None and tp != tc:
+                if tau is None and (tau_p is not None or tau_c is not None):
                     raise click.UsageError("a linear loop has one sampler: use --tau")
-                cert = certify_linear(_linear(model), method=method, tau=tp)
-                text = f"{cert.status.value}: tau* = {cert.tau_star} s ({cert.method}); {cert.reason}"
-            elif model == "search_and_rescue":
-                from .library import certify_search_and_rescue
-
-                config, params = _sr_config(overrides)
-                cert = certify_search_and_rescue(config, manifold_kind=manifold_kind, mode=mode, tau_p=tp, tau_c=tc,
-                                                 params=params)
-                text = cert.summary()
+                if tau is not None and not tau > 0:
+                    raise click.UsageError(f"tau values must be positive; got {tau}")
+                cert = certify_linear(_linear(model), method=method, tau=tau)
             else:
-                raise click.UsageError(f"unknown model {model!r}: give 'search_and_rescue' or a .json/.toml loop file")
+                loop, problem = _builtin(model, overrides, mode, items, manifold, no_hooks, region_radius, tau,
+                                         tau_p, tau_c)
+                cert = run(loop, problem, CertifySettings(linear_method=method))
+            text = cert.summary()
             if out is not None:
                 cert.save(out)
                 text += f"\nwrote {out}"
@@ -105,75 +149,140 @@ def register(main: click.Group) -> None:
 
     @main.command("tau-bounds")
     @click.argument("model")
-    @click.option("--method", type=click.Choice(["closed-form", "tight"]), default="tight", show_default=True,
-                  help="Bound for a linear loop file (both are printed with --json).")
-    @click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE", help="Parameter or setting override.")
+    @_certify_options
     @click.option("--json", "as_json", is_flag=True, help="Print the bounds as JSON.")
-    def tau_bounds(model, method, overrides, as_json):
+    def tau_bounds(model, mode, method, manifold, items, no_hooks, region_radius, overrides, as_json):
         """Print the admissible tau bounds of MODEL and, for two samplers, the trade-off front."""
+        from .certify import CertifySettings, certify_linear, exact_periodic_limit
+        from .certify import certify as run
+
         try:
             if _is_file_model(model):
-                from .certify import certify_linear, exact_periodic_limit
-
-                loop = _linear(model)
-                certs = {m: certify_linear(loop, method=m) for m in ("closed-form", "tight")}
-                exact = exact_periodic_limit(loop)
-                data = {"model": loop.name, "exact_periodic_limit": exact,
+                lin = _linear(model)
+                certs = {m: certify_linear(lin, method=m) for m in ("closed-form", "tight")}
+                exact = exact_periodic_limit(lin)
+                name = lin.name
+            else:
+                loop, problem = _builtin(model, overrides, mode, items, manifold, no_hooks, region_radius, None,
+                                         None, None)
+                if len(loop.samplers) == 1:
+                    certs = {m: run(loop, problem, CertifySettings(linear_method=m)) for m in ("closed-form", "tight")}
+                    exact, name = certs["tight"].tau_periodic_exact, loop.name
+                else:
+                    cert = run(loop, problem, CertifySettings(front=True))
+                    data = {"status": cert.status.value, "taus": cert.taus, "front": cert.front,
+                            "operating_point": cert.operating_point, "reason": cert.reason}
+                    text = cert.summary() + "\n  front (tau_p, largest tau_c): " + (", ".join(
+                        f"({a:g}, {b:g})" for a, b in cert.front) or "none")
+                    certs = None
+            if certs is not None:
+                data = {"model": name, "exact_periodic_limit": exact,
                         **{m: {"status": c.status.value, "tau_star": c.tau_star} for m, c in certs.items()}}
                 c = certs[method]
-                text = (f"{loop.name}: tau* = {c.tau_star} s ({method}); closed form "
-                        f"{certs['closed-form'].tau_star} s; exact periodic limit {exact:.5g} s")
-            elif model == "search_and_rescue":
-                from .library import certify_search_and_rescue
-
-                config, params = _sr_config(overrides)
-                cert = certify_search_and_rescue(config, params=params, front=True)
-                data = {"status": cert.status.value, "tau_p_star": cert.tau_p_star, "tau_c_star": cert.tau_c_star,
-                        "front": cert.front, "manifold": cert.manifold}
-                text = cert.summary() + "\n  front (tau_p, largest tau_c): " + ", ".join(
-                    f"({a:g}, {b:g})" for a, b in cert.front)
-            else:
-                raise click.UsageError(f"unknown model {model!r}: give 'search_and_rescue' or a .json/.toml loop file")
+                text = (f"{name}: tau* = {c.tau_star} s ({method}); closed form {certs['closed-form'].tau_star} s; "
+                        f"exact periodic limit {exact:.5g} s" if exact else f"{name}: tau* = {c.tau_star} s")
         except (HaiError, ValueError) as exc:
             _fail(exc)
         _emit(data, as_json, text)
 
     @main.command()
     @click.argument("cert", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-    @click.argument("model")
+    @click.argument("model", required=False)
+    @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the falsification search.")
     @click.option("--json", "as_json", is_flag=True, help="Print the checks as JSON.")
-    def verify(cert, model, as_json):
-        """Recheck the certificate CERT against MODEL without the SDP solver."""
-        from .certify import Certificate, SmallGainCertificate
-        from .certify import verify as verify_linear
+    def verify(cert, model, seed, as_json):
+        """Recheck the certificate CERT without the SDP solver.
+
+        MODEL: a linear loop file (needed for certificates of loop files), or the built-in model the
+        certificate names (optional: it is rebuilt from the certificate's record)."""
+        from .certify import load_certificate, verify
+        from .library import verify_builtin
 
         try:
-            try:
-                raw = json.loads(cert.read_text(encoding="utf-8"))
-            except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-                raise click.UsageError(f"{cert} is not a JSON certificate ({exc})") from None
-            if not isinstance(raw, dict):
-                raise click.UsageError(f"{cert} is not a certificate (a JSON object is expected)")
-            kind = raw.get("kind")
-            if _is_file_model(model):
-                report = verify_linear(Certificate.load(cert), _linear(model))
-            elif model == "search_and_rescue":
-                if kind != "two-block-small-gain":
-                    raise click.UsageError(f"{cert} is not a certificate of the built-in example")
-                from .library import verify_search_and_rescue
-
-                report = verify_search_and_rescue(SmallGainCertificate.load(cert))
+            c = load_certificate(cert)
+            if model is not None and _is_file_model(model):
+                report = verify(c, _linear(model))
             else:
-                raise click.UsageError(f"unknown model {model!r}: give 'search_and_rescue' or a .json/.toml loop file")
+                named = (c.model or {}).get("name") if c.model else None
+                if named is None:
+                    raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
+                if model is not None and model != named:
+                    raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
+                report = verify_builtin(c, seed=seed)
         except (HaiError, ValueError) as exc:
             _fail(exc)
-        data = {"accepted": report.accepted, "checks": [{"name": c.name, "passed": c.passed, "detail": c.detail,
-                                                          "witness": c.witness} for c in report.checks]}
+        data = {"accepted": report.accepted, "checks": [{"name": k.name, "passed": k.passed, "detail": k.detail,
+                                                          "witness": k.witness} for k in report.checks]}
         text = report.message()
-        status = raw.get("status")
-        if kind == "two-block-small-gain" and status != "certified":
-            text += f" (the file records a negative outcome, '{status}': it proves nothing about stability)"
-        data["certificate_status"] = status
+        if not c.certified:
+            text += f" (the file records a negative outcome, '{c.status.value}': it proves nothing about stability)"
+        data["certificate_status"] = c.status.value
         _emit(data, as_json, text)
         if not report.accepted:
             sys.exit(EXIT_NEGATIVE)
+
+    main.add_command(_validate_command(), "validate")
+
+
+def _validate_command() -> click.Command:
+    @click.command("validate")
+    @click.argument("cert", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+    @click.argument("model", required=False)
+    @click.option("--runs", type=click.IntRange(1, 10 ** 6), default=1000, show_default=True, help="Number of arcs.")
+    @click.option("--seed", type=int, default=0, show_default=True, help="Seed of initial states and periods.")
+    @click.option("--horizon", type=float, default=8.0, show_default=True, help="Simulated time per arc [s].")
+    @click.option("--falsify", "budget", type=click.IntRange(0, 10 ** 5), default=40, show_default=True,
+                  help="Simulations spent by the falsification search (0: none).")
+    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+                  help="Folder for arcs.csv, validation.json and U.png.")
+    @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json):
+        """Hold the certificate CERT against simulated arcs, then try to falsify it.
+
+        MODEL: a linear loop file for certificates of loop files (intervals in (0, tau*]; --horizon and
+        --falsify do not apply); for built-in models it is optional (rebuilt from the certificate)."""
+        from ._atomic import atomic_write
+        from .certify import load_certificate
+        from .validate import falsify_certificate, validate_any
+
+        try:
+            if not horizon > 0:
+                raise click.UsageError(f"--horizon must be positive; got {horizon}")
+            c = load_certificate(cert)
+            lin = _linear(model) if model is not None and _is_file_model(model) else None
+            named = (c.model or {}).get("name") if c.model else None
+            if lin is None and named is None:
+                raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
+            if lin is None and model is not None and model != named:
+                raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
+            report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon)
+            two = getattr(c, "kind", "") == "two-block-small-gain"
+            budget = budget if two else 0
+            data = report.to_dict()
+            if budget:
+                data["falsification"] = falsify_certificate(c, budget=budget, seed=seed, horizon=horizon)
+                if not data["falsification"]["broken"]:
+                    data["falsification"].pop("z0", None)     # the witness state matters only when broken
+        except (HaiError, ValueError) as exc:
+            _fail(exc)
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            table = report.to_pandas()
+            atomic_write(out_dir / "arcs.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
+            atomic_write(out_dir / "validation.json", lambda fh: fh.write(json.dumps(data, indent=1, default=float)),
+                         binary=False)
+            import matplotlib
+
+            matplotlib.use("Agg", force=False)
+            fig = report.plot()["axes"].figure
+            atomic_write(out_dir / "U.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
+        text = report.summary()
+        if budget:
+            f = data["falsification"]
+            text += (f"\nfalsification ({f['evaluations']} simulations): best violation {f['violation']:.3e} "
+                     f"({'BROKEN' if f['broken'] else 'not broken'})")
+        click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+        if not report.passed or (budget and data["falsification"]["broken"]):
+            sys.exit(EXIT_NEGATIVE)
+
+    return validate

@@ -41,19 +41,28 @@ def _model_options(fn):
 
 
 @main.command()
-def models() -> None:
-    """List the built-in models, their parameters and settings."""
+@click.option("--json", "as_json", is_flag=True, help="Print the models as JSON.")
+def models(as_json) -> None:
+    """List the built-in models: parameters, settings, samplers and what can be certified."""
     import dataclasses
 
     from .library import MODELS
 
+    out, lines = [], []
     for m in MODELS.values():
         loop = m.build(m.config_type())
-        click.echo(f"{m.name}: {m.description}\n  missions: {', '.join(m.missions)}\n  parameters:")
-        for line in loop.params.describe().splitlines():
-            click.echo(f"    {line}")
-        fields = [f.name for f in dataclasses.fields(m.config_type) if f.name not in loop.params and f.name != "survivors"]
-        click.echo(f"  settings: {', '.join(fields)}")
+        settings = [f.name for f in dataclasses.fields(m.config_type) if f.name not in loop.params and f.name != "survivors"]
+        out.append({"name": m.name, "description": m.description, "missions": list(m.missions),
+                    "parameters": {k: float(v) for k, v in zip(loop.params.names, loop.params.defaults)},
+                    "samplers": {s.name: {"tau": s.tau, "timer": s.timer} for s in loop.samplers},
+                    "settings": settings, "certify_options": list(m.certify_options), "certifiable": m.certifiable,
+                    "hooks": [h for h in ("convergence", "summary_extras", "certification") if getattr(m, h)]})
+        lines.append(f"{m.name}: {m.description}\n  missions: {', '.join(m.missions)}\n  samplers: "
+                     + ", ".join(f"{s.name} (tau parameter {s.tau})" for s in loop.samplers) + "\n  parameters:")
+        lines += [f"    {line}" for line in loop.params.describe().splitlines()]
+        lines.append(f"  settings: {', '.join(settings)}")
+        lines.append(f"  certify options: {', '.join(m.certify_options) or 'none'}; certifiable: {m.certifiable}")
+    _emit({"models": out}, as_json, "\n".join(lines))
 
 
 @main.command()
@@ -179,8 +188,8 @@ def paper(out_dir, as_json):
 from ._cli_certify import register as _register_certify  # noqa: E402
 from ._cli_validate import register as _register_validate  # noqa: E402
 
-_register_certify(main)
 _register_validate(main)
+_register_certify(main)          # registers `validate` for every certificate kind, after the sweep commands
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -31,8 +31,8 @@ def test_stored_certificates_reverify(name):
 
 def test_forced_certificate_claims(forced):
     """Relative to the forced motion: numeric tau*, named manifold, gains with chi_p o chi_c < id."""
-    assert forced.certified and forced.manifold["kind"] == "forced"
-    assert "forced steady-state motion" in forced.manifold["label"]
+    assert forced.certified and forced.extras["manifold"] == "forced"
+    assert "forced steady-state motion" in forced.operating_point["label"]
     assert forced.tau_p_star > 0.1 and forced.tau_c_star > 0.1          # covers the paper's tau = 0.1
     sg = forced.small_gain
     assert sg["c_p"] * sg["c_c"] < 1 and sg["c_p"] < sg["rho"] < 1 / sg["c_c"]
@@ -42,11 +42,12 @@ def test_forced_certificate_claims(forced):
 def test_periodic_sampling_at_tau_star_converges_in_the_region(forced):
     """Periodic sampling with period tau* is one behaviour the certificate covers: from a state in the
     certified region (|x_p| = 0.05 km <= r, S1 = 0) the offsets decay towards the manifold."""
-    from hai_analysis.library._search_rescue_certificate import example_blocks
+    from hai_analysis.library import search_and_rescue_problem
+    from hai_analysis.loop import offset_coordinates
 
     cfg = SearchRescueConfig(trigger="periodic")
-    ctx = example_blocks(cfg, "forced", None)
-    loop, oc, p = ctx["loop"], ctx["oc"], ctx["params"]
+    loop, problem = search_and_rescue_problem(cfg)
+    oc, p = offset_coordinates(loop, problem.operating_point), loop.param_values(problem.params)
     q0 = np.zeros(len(oc.names))
     rng = np.random.default_rng(1)
     x = rng.normal(size=20)
@@ -54,7 +55,7 @@ def test_periodic_sampling_at_tau_star_converges_in_the_region(forced):
     q0[oc.slices["x_c"]] = [0.02, -0.02]
     z0 = np.asarray(oc.from_q(0.0, q0, p)).ravel()
     tau = forced.tau_p_star
-    tr = simulate(loop.hybrid, z0, (0.0, 20.0), params={"tau_p": tau, "tau_c": tau})
+    tr = simulate(loop.hybrid, z0, (0.0, 20.0), params=loop.tau_overrides(tau))
     q_end = np.asarray(oc.to_q(tr.t[-1], tr.x[-1], p)).ravel()
     assert np.linalg.norm(q_end[oc.slices["x_p"]]) < 1e-3 * np.linalg.norm(q0[oc.slices["x_p"]]) + 1e-6
     assert np.linalg.norm(q_end[oc.slices["x_c"]]) < 0.05 * np.linalg.norm(q0[oc.slices["x_c"]])
@@ -64,12 +65,12 @@ def test_periodic_sampling_at_tau_star_converges_in_the_region(forced):
 def test_residual_bound_holds_against_simulation(forced):
     """Once x_p -> 0 the residual tends to |c_lag - c|; its sup bounds the simulated steady residual."""
     loop = search_and_rescue()
-    tr = simulate(loop.hybrid, mission_initial_state(loop, "A"), (0.0, 40.0), params={"tau_p": 0.5, "tau_c": 0.5})
+    tr = simulate(loop.hybrid, mission_initial_state(loop, "A"), (0.0, 40.0), params=loop.tau_overrides(0.5))
     steady = tr.output("residual")[tr.t > 5.0]
-    bound = forced.residual_bound["bound"]
+    bound = forced.extras["residual_bound"]["bound"]
     assert steady.max() <= bound + 0.01          # 0.01 km: slack for the decaying x_p transient
     assert steady.max() >= 0.95 * bound          # and the bound is not loose: the phases align on the arc
-    assert forced.residual_bound["iss_bound"] >= bound
+    assert forced.extras["residual_bound"]["iss_bound"] >= bound
 
 
 def test_reference_attempt_not_certified_with_witness():
@@ -86,8 +87,8 @@ def test_paper_triggers_fail_assumption_7_1():
 
 def test_feedforward_variant_certified_relative_to_reference():
     cert = SmallGainCertificate.load(STORED / "feedforward_reference.json")
-    assert cert.certified and cert.manifold["kind"] == "reference" and cert.manifold["controller"] == "feedforward"
-    assert cert.residual_bound["bound"] == 0.0
+    assert cert.certified and cert.extras["manifold"] == "reference" and cert.extras["controller"] == "feedforward"
+    assert cert.extras["residual_bound"]["bound"] == 0.0
 
 
 def test_requested_tau_pair_certified_and_too_large_refused():
@@ -131,9 +132,10 @@ def test_round_trip_and_format_errors(forced, tmp_path):
         SmallGainCertificate.load(tmp_path / "old.json")
 
 
-def test_state_error_reading_is_refused():
-    with pytest.raises(ValueError, match="error_reading='held'"):
-        certify_search_and_rescue(SearchRescueConfig(error_reading="state"), front=False)
+def test_state_error_reading_is_not_certified_with_the_reason():
+    """With e_m = S - Ya (the typeset reading) the set {x = 0, e = 0} is not invariant: P' != 0 there."""
+    out = certify_search_and_rescue(SearchRescueConfig(error_reading="state"), front=False)
+    assert out.status is CertificateStatus.NOT_CERTIFIED and "not invariant" in out.reason
 
 
 def test_tampered_trigger_and_region_claim_are_rejected(forced):
@@ -143,11 +145,13 @@ def test_tampered_trigger_and_region_claim_are_rejected(forced):
     assert not rep.accepted and any("trigger form" in c.name for c in rep.failed)
     rep = verify_search_and_rescue(dataclasses.replace(forced, region={**forced.region, "sublevel": 100.0}))
     assert not rep.accepted and any("region of attraction" in c.name for c in rep.failed)
+    rep = verify_search_and_rescue(dataclasses.replace(forced, region={**forced.region, "radius": 0.2}))
+    assert not rep.accepted and any("region radius" in c.name for c in rep.failed)
 
 
 def test_negative_outcome_at_requested_tau_is_reproduced(tmp_path):
     neg = certify_search_and_rescue(tau_p=3.0, tau_c=3.0, front=False)
-    assert neg.status is CertificateStatus.NOT_CERTIFIED and neg.witness["requested_tau_p"] == 3.0
+    assert neg.status is CertificateStatus.NOT_CERTIFIED and neg.witness["requested_taus"]["plant"] == 3.0
     loaded = SmallGainCertificate.load(neg.save(tmp_path / "neg.json"))
     assert verify_search_and_rescue(loaded).accepted
 
@@ -156,5 +160,5 @@ def test_malformed_certified_file_is_refused(forced, tmp_path):
     data = forced.to_dict()
     data["blocks"] = {}
     (tmp_path / "m.json").write_text(json.dumps(data))
-    with pytest.raises(ValueError, match="blocks 'plant', 'commander'"):
+    with pytest.raises(ValueError, match="blocks 'plant' and 'commander'"):
         SmallGainCertificate.load(tmp_path / "m.json")

@@ -1,5 +1,6 @@
 """Sweeps: spec parsing and its errors, seeded commander draws, determinism across schedulers,
-resume after an interruption, the Parquet round trip and the figures.
+resume after an interruption, the Parquet round trip and the figures; a one-sampler model
+(Tabuada's loop, tau parameter ``tau``) through the API and the CLI.
 
 Speed: the sweeps here use a reduced model (``n_agents = 3``, ``n_survivors = 2``), a
 short horizon and loose simulator tolerances (:data:`FAST_SIM`); the full-size sweep
@@ -17,7 +18,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hai_analysis.validate import COLUMNS, SweepResult, SweepSpec, SweepSpecError, run_sweep, settle_time
+from click.testing import CliRunner
+
+from hai_analysis.cli import main
+from hai_analysis.library._search_rescue_params import CONVERGENCE_TOL
+from hai_analysis.validate import (COLUMNS, EQUILIBRIUM_TOL, SweepResult, SweepSpec, SweepSpecError, run_sweep,
+                                   settle_time)
 from hai_analysis.validate import _sweep
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sweep_example.toml"
@@ -28,6 +34,15 @@ KAPPA = {"trust_rate": {"dist": "uniform", "lo": 0.25, "hi": 1.0},
          "intervention_gain": {"dist": "normal", "mean": 1.5, "sd": 0.1, "lo": 1.3, "hi": 1.7},
          "performance_rate": {"dist": "lognormal", "mu": 0.0, "sigma": 0.1},
          "weight_found": {"dist": "fixed", "value": 0.9}}
+
+
+#: Tabuada's loop: converges at 0.05 and 0.3 s, diverges at 0.8 s (exact periodic limit 0.5949 s).
+TABUADA_TAUS = (0.05, 0.3, 0.8)
+
+
+def tabuada_dict(taus=TABUADA_TAUS, missions=("unit_x1",), horizon=30.0):
+    return {"model": {"name": "tabuada2007"},
+            "sweep": {"missions": list(missions), "tau": list(taus), "horizon": horizon}}
 
 
 def spec_dict(n=4, taus=(0.5, 2.0), horizon=3.0, chunk=2, missions=("A", "C"), seed=3):
@@ -48,9 +63,26 @@ def test_example_spec_parses():
 def test_separate_grids_make_a_product():
     d = spec_dict()
     del d["sweep"]["tau"]
-    d["sweep"]["tau_p"], d["sweep"]["tau_c"] = [0.1, 1.0], {"start": 0.5, "stop": 1.5, "num": 3}
+    d["sweep"]["tau_plant"], d["sweep"]["tau_commander"] = [0.1, 1.0], {"start": 0.5, "stop": 1.5, "num": 3}
     spec = SweepSpec.from_dict(d)
     assert spec.tau_pairs == ((0.1, 0.5), (0.1, 1.0), (0.1, 1.5), (1.0, 0.5), (1.0, 1.0), (1.0, 1.5))
+
+
+def test_one_grid_keeps_the_other_sampler_at_its_model_value():
+    d = spec_dict()
+    del d["sweep"]["tau"]
+    d["sweep"]["tau_plant"] = [0.1, 1.0]
+    assert SweepSpec.from_dict(d).tau_pairs == ((0.1, None), (1.0, None))
+
+
+def test_a_one_sampler_model_needs_no_commanders_and_has_no_commander_grid():
+    spec = SweepSpec.from_dict(tabuada_dict())
+    assert spec.n_commanders == 1 and spec.kappa == {} and spec.missions == ("unit_x1",)
+    d = tabuada_dict()
+    del d["sweep"]["tau"]
+    d["sweep"]["tau_commander"] = [0.1]
+    with pytest.raises(SweepSpecError, match=r"sweep.tau_commander.*no commander sampler.*Fix: use tau or tau_plant"):
+        SweepSpec.from_dict(d)
 
 
 @pytest.mark.parametrize("mutate, key", [
@@ -59,7 +91,10 @@ def test_separate_grids_make_a_product():
     (lambda d: d["sweep"].update(tau=[]), "sweep.tau"),
     (lambda d: d["sweep"].update(tau=[0.5, -1.0]), "sweep.tau"),
     (lambda d: d["sweep"].update(tau="1.0"), "sweep.tau"),
-    (lambda d: d["sweep"].update(tau_p=[1.0]), "either tau"),
+    (lambda d: d["sweep"].update(tau_plant=[1.0]), "either tau"),
+    (lambda d: d["sweep"].update(tau_p=[1.0]), "'tau_p'"),            # renamed keys: the fix lists tau_plant
+    (lambda d: d["sweep"].update(tau_c=[1.0]), "tau_plant, tau_commander"),
+    (lambda d: d["sweep"].update(missions=["a"]), "sweep.missions"),  # names are exact
     (lambda d: d["sweep"].update(horizon="40"), "sweep.horizon"),
     (lambda d: d["sweep"].update(missions=["Z"]), "sweep.missions"),
     (lambda d: d["commanders"].update(n=0), "commanders.n"),
@@ -71,6 +106,7 @@ def test_separate_grids_make_a_product():
     (lambda d: d["commanders"]["kappa"].update(trust_rate="uniform(0, 1)"), "'dist' key"),
     (lambda d: d["model"].update(name="nope"), "model.name"),
     (lambda d: d["model"]["settings"].update(n_agentz=3), "model.settings"),
+    (lambda d: d["model"].pop("name"), "model.name"),
     (lambda d: d["simulation"].update(integrator="euler"), "[simulation]"),
 ])
 def test_spec_errors_name_the_key_and_the_fix(mutate, key):
@@ -122,12 +158,16 @@ def test_table_schema_and_facts(small_run):
     assert [c for c in t.columns if not c.startswith("kappa_")] == list(COLUMNS)
     assert t["certificate_margin"].isna().all()
     assert (t["termination"] == "END_OF_HORIZON").all()
-    assert (t["periodic_samples"] == np.floor(3.0 / t["tau_c"] + 1e-9).astype(int)).all()
+    assert (t["tau_plant"] == t["tau_commander"]).all()
+    assert (t["periodic_samples"] == np.floor(3.0 / t["tau_commander"] + 1e-9).astype(int)).all()
     assert np.allclose(t["commander_saved"], t["periodic_samples"] - t["commander_samples"])
-    # A_c depends on the commander's traits: different commanders, different P*
-    assert t.groupby("commander")["P_star"].first().nunique() == spec.n_commanders
-    assert list(t[["mission", "tau_p", "commander"]].itertuples(index=False)) == sorted(
-        t[["mission", "tau_p", "commander"]].itertuples(index=False))
+    # the example's own criterion (registry hook): max(|P-P*|, |T-T*|) <= CONVERGENCE_TOL
+    assert res.convergence == {"metric": "max(|P-P*|, |T-T*|) at horizon", "threshold": CONVERGENCE_TOL}
+    assert t["metric"].notna().all() and (t["converged"] == (t["metric"] <= CONVERGENCE_TOL)).all()
+    # A_c depends on the commander's traits: different commanders, different distances
+    assert t.groupby("commander")["metric"].first().nunique() == spec.n_commanders
+    assert list(t[["mission", "tau_plant", "commander"]].itertuples(index=False)) == sorted(
+        t[["mission", "tau_plant", "commander"]].itertuples(index=False))
 
 
 def test_same_seed_same_table_and_parquet_round_trip(small_run, tmp_path):
@@ -136,7 +176,7 @@ def test_same_seed_same_table_and_parquet_round_trip(small_run, tmp_path):
     pd.testing.assert_frame_equal(res.table, again.table)
     loaded = SweepResult.load(out)
     pd.testing.assert_frame_equal(loaded.table, res.table)
-    assert loaded.spec == spec
+    assert loaded.spec == spec and loaded.convergence == res.convergence
     summary = res.summary()
     assert len(summary) == 4 and (summary["runs"] == 4).all() and summary["certified_fraction"].isna().all()
 
@@ -168,9 +208,9 @@ def test_certificate_hook_and_figures(small_run):
     import matplotlib.pyplot as plt
 
     _, res, _ = small_run
-    cert = res.with_certificate_margins(lambda row: 1.0 - row["tau_c"])
+    cert = res.with_certificate_margins(lambda row: 1.0 - row["tau_commander"])
     s = cert.summary()
-    assert np.allclose(s["certified_fraction"], (s["tau_c"] < 1.0).astype(float))
+    assert np.allclose(s["certified_fraction"], (s["tau_commander"] < 1.0).astype(float))
     conv = cert.plot_convergence()
     assert len(conv["simulated"]) == 2 and len(conv["certified"]) == 2
     heat = res.plot_samples_saved()
@@ -205,4 +245,46 @@ def test_three_missions_20_taus_50_commanders_local_and_distributed_agree(tmp_pa
         dist = run_sweep(spec, tmp_path / "dist", scheduler=client)
     assert len(local.table) == 3000
     pd.testing.assert_frame_equal(local.table, dist.table)
-    assert local.table["commander"].nunique() == 50 and local.table["tau_c"].nunique() == 20
+    assert local.table["commander"].nunique() == 50 and local.table["tau_commander"].nunique() == 20
+
+
+# ---------------------------------------------------------------- a one-sampler model
+@pytest.fixture(scope="module")
+def tabuada_run(tmp_path_factory):
+    spec = SweepSpec.from_dict(tabuada_dict())
+    return run_sweep(spec, tmp_path_factory.mktemp("tabuada"), scheduler="synchronous")
+
+
+def test_tabuada_sweep_converges_below_the_periodic_limit_only(tabuada_run):
+    """Generic criterion (no registry hook): distance to the operating point, here the origin."""
+    t = tabuada_run.table
+    assert [c for c in t.columns if not c.startswith("kappa_")] == list(COLUMNS)
+    assert list(t["tau_plant"]) == list(TABUADA_TAUS) and t["tau_commander"].isna().all()
+    assert list(t["converged"]) == [True, True, False]
+    assert (t["metric"][:2] <= EQUILIBRIUM_TOL).all() and t["metric"].iloc[2] > 1e3
+    assert (t["commander_samples"] == 0).all() and (t["commander_saved"] == 0).all()
+    assert (t["plant_samples"] <= t["periodic_samples"]).all() and (t["plant_samples"] > 0).all()
+    assert np.allclose(t["saved_fraction"], 1 - t["plant_samples"] / t["periodic_samples"])
+    assert t["settle_time"][:2].between(0.0, 30.0).all() and np.isnan(t["settle_time"].iloc[2])
+    assert tabuada_run.convergence["threshold"] == EQUILIBRIUM_TOL
+    s = tabuada_run.summary()
+    assert len(s) == 3 and list(s["converged_fraction"]) == [1.0, 1.0, 0.0]
+    import matplotlib.pyplot as plt
+
+    assert len(tabuada_run.plot_convergence()["simulated"]) == 1
+    assert len(tabuada_run.plot_samples_saved()["meshes"]) == 1
+    plt.close("all")
+
+
+def test_cli_sweep_on_a_one_sampler_model(tmp_path):
+    spec = tmp_path / "tabuada.toml"
+    spec.write_text('[model]\nname = "tabuada2007"\n[sweep]\nmissions = ["unit_x1"]\ntau = [0.3, 0.8]\n'
+                    'horizon = 30.0\n')
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(out), "--scheduler", "synchronous",
+                                    "--no-progress", "--json"])
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.output)
+    assert [r["converged_fraction"] for r in rows] == [1.0, 0.0]
+    assert (out / "runs.parquet").is_file() and (out / "spec.json").is_file()
+    assert SweepResult.load(out).table["converged"].tolist() == [True, False]

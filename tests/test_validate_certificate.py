@@ -41,7 +41,7 @@ def test_shipped_certificates_pass_on_arcs(name):
 
 def test_tau_above_the_boundary_is_caught_with_witness(forced):
     """tau* = 3 s lies above the empirical boundary (about 1.2-1.6 s): U increases along flows."""
-    bad = dataclasses.replace(forced, tau_p_star=3.0, tau_c_star=3.0)
+    bad = dataclasses.replace(forced, taus={"plant": 3.0, "commander": 3.0})
     rep = validate_certificate(bad, runs=6, seed=0, patterns=("periodic", "random"))
     assert not rep.passed
     fail = rep.failures()[0]
@@ -64,7 +64,7 @@ def test_edited_matrix_with_unchanged_fingerprint_is_caught(forced, block, entry
 def test_falsification_reports_best_attempt(forced):
     res = falsify_certificate(forced, budget=6, seed=1)
     assert not res["broken"] and res["evaluations"] == 6
-    assert 0 < res["tau_p"] <= forced.tau_p_star and len(res["z0"]) == 47
+    assert 0 < res["taus"]["plant"] <= forced.tau_p_star and len(res["z0"]) == 47
 
 
 def test_negative_certificate_cannot_be_validated():
@@ -75,15 +75,14 @@ def test_negative_certificate_cannot_be_validated():
 def test_arc_that_ends_early_fails_the_complete_check(forced):
     """An arc stopped by the jump limit is not a pass on the part that exists."""
     from hai_analysis.simulate import SimulationSettings, Simulator
-    from hai_analysis.validate._cert_validation import _check_arc, _Context
+    from hai_analysis.validate._cert_loops import context_for
+    from hai_analysis.validate._cert_validation import _check_arc
 
-    c = _Context(forced)
-    sim = Simulator(c.sims[("periodic", 0)].system, SimulationSettings(max_jumps=2))
+    c = context_for(forced)
+    sim = Simulator(c.periodic_loop.hybrid, SimulationSettings(max_jumps=2))
     z0 = c.initial_state(np.random.default_rng(0))
-    p = c.p.copy()
-    p[c.names.index("tau_p")] = p[c.names.index("tau_c")] = forced.tau_p_star
-    traj = sim.run(z0, (0.0, 8.0), params=p)
-    res = _check_arc(c, 0, "periodic", 0, forced.tau_p_star, forced.tau_c_star, traj)
+    traj = sim.run(z0, (0.0, 8.0), params=c.params_with(forced.taus))
+    res = _check_arc(c, 0, "periodic", 0, dict(forced.taus), traj)
     assert traj.termination.name == "MAX_JUMPS" and res.failed["complete"]
 
 

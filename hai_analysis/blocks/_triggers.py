@@ -72,7 +72,7 @@ class TriggerRule:
     model):
 
     >>> rule = TriggerRule(lambda s: (s.Yc[0] - 1.41) ** 2 + 0.01 * s.e_u[0] ** 2,
-    ...                    lambda e: 10.01 * e[0] ** 2, tau="tau_c", name="commander")
+    ...                    lambda e: 10.01 * e[0] ** 2, tau="h_commander", name="commander")
     """
 
     V: Callable[[Signals], ca.SX]

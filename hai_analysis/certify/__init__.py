@@ -1,9 +1,12 @@
 """Certificate engine: certified minimum inter-sample times for sampled loops.
 
-Linear ZOH loops first (independent of the HAI model layer):
-:class:`LinearLoop` + :func:`certify_linear` -> :class:`Certificate`;
-:class:`Certificate` + :class:`LinearLoop` -> :func:`verify` ->
-:class:`VerificationReport`.  See ``docs/certify.md``.
+The general pipeline: any :class:`~hai_analysis.loop.ClosedLoop` +
+:class:`CertificationProblem` + :class:`CertifySettings` -> :func:`certify`
+-> :class:`SmallGainCertificate` (two samplers) or :class:`Certificate`
+(one sampler); any certificate + its loop -> :func:`verify_certificate` ->
+:class:`VerificationReport`; files through :func:`load_certificate`.
+Linear ZOH loops given as matrices: :class:`LinearLoop` +
+:func:`certify_linear` -> :class:`Certificate`.  See ``docs/certify.md``.
 """
 
 from ._certificate import FORMAT_VERSION, SCHEMA_PATH, Certificate
@@ -20,6 +23,11 @@ from ._tight import tight_feasible, tight_tau
 from ._verify import Check, VerificationReport, verify
 from ._sg_certificate import SmallGainCertificate
 from ._two_block import LinearBlock, UncertainInput, best_block, small_gain, solve_block
+from ._problem import BlockContext, BlockCoordinates, BlockData, CertificationProblem, CertifySettings
+from ._interval import deviation_norm_bound, enclose, jacobian_enclosure
+from ._pipeline import certify
+from ._verify_general import verify_certificate
+from ._files import CERTIFICATE_KINDS, load_certificate
 
 __all__ = [
     "FORMAT_VERSION", "SCHEMA_PATH", "Certificate", "certify_linear", "emulation_data", "classic_loops",
@@ -28,4 +36,7 @@ __all__ = [
     "CVXPY_STATUS_TABLE", "CertificateStatus", "Margin", "closed_form_tau", "phi_ode_tau",
     "tight_feasible", "tight_tau", "Check", "VerificationReport", "verify",
     "SmallGainCertificate", "LinearBlock", "UncertainInput", "best_block", "small_gain", "solve_block",
+    "BlockContext", "BlockCoordinates", "BlockData", "CertificationProblem", "CertifySettings", "certify",
+    "deviation_norm_bound", "enclose", "jacobian_enclosure", "verify_certificate",
+    "CERTIFICATE_KINDS", "load_certificate",
 ]

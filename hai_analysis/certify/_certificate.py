@@ -46,6 +46,11 @@ class Certificate:
         Recomputed ``lambda_min`` of every asserted inequality and the margin it needed.
     solver, timings : dict
         Solver name and versions; wall-clock seconds.
+    model : dict or None
+        When the loop came from a :class:`~hai_analysis.loop.ClosedLoop`
+        (:func:`~hai_analysis.certify.certify`): the record that rebuilds it
+        (name, settings, parameters), its fingerprint and the name of the
+        sampler's tau parameter.  ``None`` for a loop given as matrices.
     """
 
     method: str
@@ -61,23 +66,47 @@ class Certificate:
     solver: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
     format_version: str = FORMAT_VERSION
+    model: dict | None = None
 
     @property
     def certified(self) -> bool:
         """Whether the status is CERTIFIED."""
         return self.status is CertificateStatus.CERTIFIED
 
+    @property
+    def kind(self) -> str:
+        """Certificate kind: ``"linear-closed-form"`` or ``"linear-tight"``."""
+        return f"linear-{self.method}"
+
+    @property
+    def taus(self) -> dict[str, float | None]:
+        """Certified tau by sampler name (one sampler, ``"plant"``)."""
+        return {"plant": self.tau_star}
+
+    def summary(self) -> str:
+        """Short human-readable statement of the claim (or of why there is none)."""
+        name = (self.model or {}).get("name") or self.loop.get("name")
+        head = f"{name}: {self.status.value} ({self.method})"
+        if not self.certified:
+            return f"{head}\n  reason: {self.reason}"
+        exact = f"; exact periodic limit {self.tau_periodic_exact:.5g} s" if self.tau_periodic_exact else ""
+        return f"{head}\n  tau* = {self.tau_star:.6g} s{exact}\n  {self.reason}"
+
     def to_dict(self) -> dict:
         """JSON-ready dictionary (status as its value, margins as dicts)."""
         d = asdict(self)
         d["status"] = self.status.value
         d["margins"] = [m.to_dict() for m in self.margins]
+        if d["model"] is None:
+            del d["model"]
         return d
 
     @classmethod
     def from_dict(cls, data: dict) -> "Certificate":
         """Validate format version and required keys, then build (clear :class:`CertificateError`)."""
-        check_keys(data, REQUIRED_KEYS, FORMAT_VERSION)
+        check_keys(data, REQUIRED_KEYS, FORMAT_VERSION, optional=("model",))
+        if "model" in data and not (isinstance(data["model"], dict) and isinstance(data["model"].get("name"), str)):
+            raise CertificateError("'model' must be an object with the model's 'name'")
         if data["method"] not in METHODS:
             raise CertificateError(f"method must be one of {METHODS}; got {data['method']!r}")
         try:
@@ -93,7 +122,7 @@ class Certificate:
             if data[key] is not None and not isinstance(data[key], (int, float)):
                 raise CertificateError(f"'{key}' must be a number or null; got {data[key]!r}")
         kw = {k: data[k] for k in REQUIRED_KEYS if k not in ("status", "margins")}
-        return cls(status=status, margins=margins, **kw)
+        return cls(status=status, margins=margins, model=data.get("model"), **kw)
 
     def save(self, path: str | Path) -> Path:
         """Write JSON atomically (shared :func:`hai_analysis._atomic.atomic_write`: temp file + ``os.replace``)."""

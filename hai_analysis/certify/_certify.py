@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 
@@ -13,7 +12,7 @@ from ._hinf import hinf_norm
 from ._lmi import bounded_real_gamma, certify_brl
 from ._loop import LinearLoop
 from ._periodic import exact_periodic_limit
-from ._status import CertificateStatus, margin_of
+from ._status import CertificateStatus, margin_of, solver_record
 from ._tau import closed_form_tau
 from ._tight import JUMP_MARGIN, TIGHT_GRID_SEGMENTS, TIMERS, tight_feasible, tight_tau
 
@@ -25,15 +24,6 @@ GAMMA_SLACK = 1e-5
 L_SLACK = 1e-9
 #: Bisection bracket of the tight method when no periodic limit was found: this many closed-form bounds.
 TAU_MAX_OVER_CLOSED_FORM = 10.0
-
-
-def _solver_info() -> dict:
-    def v(pkg):
-        try:
-            return version(pkg)
-        except PackageNotFoundError:
-            return "unknown"
-    return {"name": "CLARABEL", "version": v("clarabel"), "cvxpy": v("cvxpy")}
 
 
 def emulation_data(loop: LinearLoop) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -51,7 +41,7 @@ def _cert(loop, method, status, reason, tau_star, tau_exact, constants, lyapunov
     return Certificate(method=method, status=status, reason=reason, loop=loop.to_dict(),
                        fingerprint=loop.fingerprint(), tau_star=tau_star,
                        tau_periodic_exact=float(tau_exact) if np.isfinite(tau_exact) else None,
-                       constants=constants, lyapunov=lyapunov, margins=tuple(margins), solver=_solver_info(),
+                       constants=constants, lyapunov=lyapunov, margins=tuple(margins), solver=solver_record(),
                        timings={"solve_s": float(solve_time), "total_s": time.perf_counter() - t0})
 
 

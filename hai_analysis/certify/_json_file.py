@@ -30,8 +30,8 @@ def load_json(path: str | Path) -> dict:
     return data
 
 
-def check_keys(data: dict, required, version: str) -> None:
-    """``format_version`` must equal ``version``; every required key present, no unknown key."""
+def check_keys(data: dict, required, version: str, optional=()) -> None:
+    """``format_version`` must equal ``version``; every required key present, no key outside required + optional."""
     if not isinstance(data, dict):
         raise CertificateError("a certificate must be a JSON object")
     if data.get("format_version") != version:
@@ -40,6 +40,6 @@ def check_keys(data: dict, required, version: str) -> None:
     missing = [k for k in required if k not in data]
     if missing:
         raise CertificateError(f"certificate lacks required key(s) {missing}")
-    unknown = set(data) - set(required)
+    unknown = set(data) - set(required) - set(optional)
     if unknown:
         raise CertificateError(f"unknown key(s) {sorted(unknown)} in certificate")

@@ -1,14 +1,17 @@
 """The two-block small-gain certificate and its versioned JSON format.
 
 A :class:`SmallGainCertificate` records everything a reader needs to
-recheck the claim without the SDP solver: the model (a built-in model name
-with its settings and parameter values, never code) and its fingerprint,
-the manifold the offsets are taken from, the region and the bounds used on
-it, the reduced linear blocks, every Lyapunov matrix ``P_i(eta_k)``, the
-constants ``a_i``, ``beta_i``, multipliers, the gains ``chi_p``, ``chi_c``,
-``rho``, the trigger forms, ``tau_p*``, ``tau_c*``, the trade-off front, the
-solver and the recomputed margins.  A negative outcome is stored the same
-way, with ``status`` and ``reason`` (and a witness) instead of matrices.
+recheck the claim without the SDP solver: the model (a record that rebuilds
+it from data, never code) and its fingerprint, the set the offsets are
+taken from (an equilibrium with its residual, or a named manifold), the
+region and how the remainder bounds on it were obtained, the reduction
+(dense, or a model hook), the linear blocks and how their states sit in the
+offset coordinates, every Lyapunov matrix ``P_i(eta_k)``, the constants
+``a_i``, ``beta_i``, multipliers, the gains ``chi_p``, ``chi_c``, ``rho``, the
+certified decay rate of ``U``, the trigger forms, the certified tau of each
+sampler by name, the trade-off front, the search settings, the solver and
+the recomputed margins.  A negative outcome is stored the same way, with
+``status`` and ``reason`` (and a witness) instead of matrices.
 """
 
 from __future__ import annotations
@@ -20,15 +23,15 @@ import numpy as np
 
 from .._errors import CertificateError
 from ._json_file import check_keys, load_json, save_json
-from ._status import CertificateStatus, Margin
+from ._status import CertificateStatus, Margin, solver_record
 
 __all__ = ["SmallGainCertificate", "SG_FORMAT_VERSION", "SG_KIND", "SG_REQUIRED_KEYS"]
 
-SG_FORMAT_VERSION = "1.0"
+SG_FORMAT_VERSION = "2.0"
 SG_KIND = "two-block-small-gain"
-SG_REQUIRED_KEYS = ("format_version", "kind", "status", "reason", "model", "fingerprint", "manifold", "mode",
-                    "region", "tau_p_star", "tau_c_star", "blocks", "small_gain", "front", "residual_bound",
-                    "witness", "margins", "solver", "timings")
+SG_REQUIRED_KEYS = ("format_version", "kind", "status", "reason", "model", "fingerprint", "operating_point", "mode",
+                    "region", "taus", "blocks", "reduction", "small_gain", "front", "extras", "witness", "margins",
+                    "settings", "solver", "timings")
 
 
 def _plain(v):
@@ -44,14 +47,18 @@ def _plain(v):
 
 
 #: Keys every block of a certified certificate must have.
-BLOCK_KEYS = ("state_names", "F", "N", "J", "uncertain", "tau", "a", "beta", "P", "lambda", "trigger")
+BLOCK_KEYS = ("state_names", "F", "N", "J", "uncertain", "tau", "a", "beta", "P", "lambda", "trigger", "coordinates")
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and bool(np.isfinite(v))
 
 
 def _check_certified_structure(data: dict) -> None:
     """Refuse a certified file whose blocks, gains or region are incomplete (clear CertificateError)."""
     blocks = data.get("blocks")
-    if not isinstance(blocks, dict) or not {"plant", "commander", "basis"} <= set(blocks):
-        raise CertificateError("a certified certificate needs blocks 'plant', 'commander' and 'basis'")
+    if not isinstance(blocks, dict) or not {"plant", "commander"} <= set(blocks):
+        raise CertificateError("a certified certificate needs blocks 'plant' and 'commander'")
     for name in ("plant", "commander"):
         b = blocks[name]
         missing = [k for k in BLOCK_KEYS if not isinstance(b, dict) or k not in b]
@@ -62,22 +69,26 @@ def _check_certified_structure(data: dict) -> None:
         if not isinstance(b["uncertain"], list) or len(b["uncertain"]) != len(b["lambda"]):
             raise CertificateError(f"block '{name}': one multiplier per uncertain input is needed")
         for k in ("tau", "a", "beta"):
-            if not isinstance(b[k], (int, float)) or not b[k] > 0 and k != "beta":
+            if not _number(b[k]) or (k != "beta" and not b[k] > 0):
                 raise CertificateError(f"block '{name}': '{k}' must be a positive number")
+        c = b["coordinates"]
+        if not isinstance(c, dict) or not {"q_index", "lift"} <= set(c):
+            raise CertificateError(f"block '{name}': coordinates need q_index and lift")
     sg = data.get("small_gain")
-    if not isinstance(sg, dict) or not {"c_p", "c_c", "rho", "product"} <= set(sg):
-        raise CertificateError("small_gain needs c_p, c_c, rho and product")
+    if not isinstance(sg, dict) or not {"c_p", "c_c", "rho", "product", "kappa"} <= set(sg):
+        raise CertificateError("small_gain needs c_p, c_c, rho, product and kappa")
     region = data.get("region")
-    if not isinstance(region, dict) or not {"radius", "sublevel"} <= set(region):
-        raise CertificateError("region needs radius and sublevel")
-    for k in ("tau_p_star", "tau_c_star"):
-        if not isinstance(data.get(k), (int, float)) or not data[k] > 0:
-            raise CertificateError(f"'{k}' must be a positive number in a certified certificate")
+    if not isinstance(region, dict) or not {"radius", "sublevel", "norm", "components"} <= set(region):
+        raise CertificateError("region needs radius, norm, components and sublevel")
+    taus = data.get("taus")
+    if not isinstance(taus, dict) or set(taus) != {"plant", "commander"} or not all(
+            _number(v) and v > 0 for v in taus.values()):
+        raise CertificateError("'taus' must give a positive number for samplers 'plant' and 'commander'")
 
 
 @dataclass(frozen=True)
 class SmallGainCertificate:
-    """Outcome of :func:`~hai_analysis.library.certify_search_and_rescue` (or any two-block search).
+    """Outcome of :func:`~hai_analysis.certify.certify` for a two-sampler loop.
 
     Attributes
     ----------
@@ -85,47 +96,50 @@ class SmallGainCertificate:
     reason : str
         Which block and which condition decided the status.
     model : dict
-        ``{"name", "settings", "parameters"}``: data that rebuilds the model.
+        ``{"name", "source", "settings", "parameters", ...}``: data that rebuilds the model.
     fingerprint : str
-        SHA-256 of the compiled model (CasADi serialisation) and its parameters.
-    manifold : dict
-        ``{"kind", "label"}``: the set ``X*`` the certificate is relative to.
+        :meth:`ClosedLoop.fingerprint` of the model.
+    operating_point : dict
+        ``{"label", "residual", "time_varying"}``: the set ``A_p x A_c`` the certificate is relative to.
     mode : {"design", "check"}
     region : dict
-        ``{"radius", "norm", "hessian_bound", "min_distance", "sublevel"}`` where the
-        bounds hold and the estimate ``{U <= sublevel}`` of the region of attraction.
-    tau_p_star, tau_c_star : float or None
-        Certified minimum inter-sample times.
+        ``radius``, ``norm``, ``components``, how the remainder bounds were obtained, and
+        ``sublevel``: the estimate ``{U <= sublevel}`` of the region of attraction.
+    taus : dict
+        Certified minimum inter-sample time by sampler name (``{"plant", "commander"}``).
     blocks : dict
         Per block: ``F``, ``N``, ``J``, ``uncertain``, ``a``, ``beta``, ``P`` (grid), ``lambda``,
-        ``trigger`` (``Gamma``), ``tau``, ``state_names``.
+        ``trigger`` (``Gamma``), ``tau``, ``state_names``, ``coordinates`` (``q_index``, ``lift``, ``decoupled``).
+    reduction : str
+        ``"dense"`` or the model hook's reduction.
     small_gain : dict
-        ``c_p``, ``c_c``, ``rho``, ``product``.
+        ``c_p``, ``c_c``, ``rho``, ``product``, and ``kappa`` (certified decay rate of ``U``).
     front : list
         ``[tau_p, tau_c_max]`` pairs of the trade-off front (may be empty).
-    residual_bound : dict
-        Ultimate bound on the tracking residual relative to the manifold.
+    extras : dict
+        Model facts (e.g. an ultimate bound on a tracking residual).
     witness : dict or None
         Where a negative outcome's condition fails.
     margins : tuple of Margin
-    solver, timings : dict
+    settings, solver, timings : dict
     """
 
     status: CertificateStatus
     reason: str
     model: dict
     fingerprint: str
-    manifold: dict
+    operating_point: dict
     mode: str
     region: dict = field(default_factory=dict)
-    tau_p_star: float | None = None
-    tau_c_star: float | None = None
+    taus: dict = field(default_factory=dict)
     blocks: dict = field(default_factory=dict)
+    reduction: str = ""
     small_gain: dict = field(default_factory=dict)
     front: list = field(default_factory=list)
-    residual_bound: dict = field(default_factory=dict)
+    extras: dict = field(default_factory=dict)
     witness: dict | None = None
     margins: tuple[Margin, ...] = ()
+    settings: dict = field(default_factory=dict)
     solver: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
     format_version: str = SG_FORMAT_VERSION
@@ -135,6 +149,16 @@ class SmallGainCertificate:
     def certified(self) -> bool:
         """Whether the status is CERTIFIED."""
         return self.status is CertificateStatus.CERTIFIED
+
+    @property
+    def tau_p_star(self) -> float | None:
+        """Certified tau of the plant sampler (``taus["plant"]``)."""
+        return self.taus.get("plant")
+
+    @property
+    def tau_c_star(self) -> float | None:
+        """Certified tau of the commander sampler (``taus["commander"]``)."""
+        return self.taus.get("commander")
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (arrays as nested lists)."""
@@ -154,6 +178,8 @@ class SmallGainCertificate:
             margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
         except (KeyError, TypeError, ValueError) as exc:
             raise CertificateError(f"bad status or margins: {exc}") from None
+        if not isinstance(data["model"], dict) or not isinstance(data["model"].get("name"), str):
+            raise CertificateError("'model' must be an object with the model's 'name'")
         if status is CertificateStatus.CERTIFIED:
             _check_certified_structure(data)
         kw = {k: data[k] for k in SG_REQUIRED_KEYS if k not in ("status", "margins")}
@@ -174,11 +200,16 @@ class SmallGainCertificate:
 
     def summary(self) -> str:
         """Short human-readable statement of the claim (or of why there is none)."""
-        head = f"{self.model.get('name')}: {self.status.value} relative to {self.manifold.get('label')}"
+        head = f"{self.model.get('name')}: {self.status.value} relative to {self.operating_point.get('label')}"
         if not self.certified:
             return f"{head}\n  reason: {self.reason}"
-        rb = self.residual_bound.get("bound")
-        return (f"{head}\n  tau_p* = {self.tau_p_star:.4g} s, tau_c* = {self.tau_c_star:.4g} s "
-                f"(mode {self.mode}); small gain c_p c_c = {self.small_gain['product']:.4g} < 1\n"
-                f"  region |x_p| <= {self.region['radius']:g} km, attraction estimate U <= {self.region['sublevel']:.4g}\n"
-                f"  ultimate tracking-residual bound {rb:.4g} km")
+        reg = self.region
+        text = (f"{head}\n  tau_p* = {self.tau_p_star:.4g} s, tau_c* = {self.tau_c_star:.4g} s "
+                f"(mode {self.mode}, reduction {self.reduction}); small gain c_p c_c = "
+                f"{self.small_gain['product']:.4g} < 1; U decays at least at {self.small_gain['kappa']:.3g}/s\n"
+                f"  region: {reg['norm']} norm of {len(reg['components'])} offset components <= {reg['radius']:g}; "
+                f"attraction estimate U <= {reg['sublevel']:.4g}")
+        rb = self.extras.get("residual_bound", {}).get("bound") if isinstance(self.extras, dict) else None
+        if rb is not None:
+            text += f"\n  ultimate tracking-residual bound {rb:.4g} km"
+        return text

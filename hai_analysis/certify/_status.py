@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import enum
 import warnings
+from importlib.metadata import PackageNotFoundError, version
 from dataclasses import dataclass
 
 import cvxpy as cp
 import cvxpy.settings as cps
 import numpy as np
 
-__all__ = ["CertificateStatus", "SolveOutcome", "solve_problem", "CVXPY_STATUS_TABLE", "Margin", "margin_of"]
+__all__ = ["CertificateStatus", "SolveOutcome", "solve_problem", "CVXPY_STATUS_TABLE", "Margin", "margin_of",
+           "solver_record"]
 
 #: Solver used for every SDP of the certificate engine.
 SDP_SOLVER = "CLARABEL"
@@ -114,3 +116,13 @@ def margin_of(name: str, M: np.ndarray, rel: float = LMI_SAFETY_REL) -> Margin:
     """Margin of the claim ``M > 0`` (symmetrised) with the safety margin ``rel * max(1, ||M||)``."""
     S = 0.5 * (M + M.T)
     return Margin(name, float(np.linalg.eigvalsh(S)[0]), rel * max(1.0, float(np.linalg.norm(S, 2))))
+
+
+def solver_record() -> dict:
+    """Name and versions of the SDP solver stack (stored in every certificate)."""
+    def v(pkg):
+        try:
+            return version(pkg)
+        except PackageNotFoundError:
+            return "unknown"
+    return {"name": SDP_SOLVER, "version": v("clarabel"), "cvxpy": v("cvxpy")}

@@ -160,7 +160,12 @@ def lmi_flow_matrix(block: LinearBlock, Q, dP, a, beta, lam):
     if not k:
         return M
     E = np.hstack([u.E for u in block.uncertain])
-    L = cp.diag(cp.hstack(lam)) if isinstance(lam[0], cp.Expression) else np.diag(lam)
+    dims = [u.E.shape[1] for u in block.uncertain]          # a vector input v_i gets lambda_i I (S-procedure)
+    k = sum(dims)
+    if isinstance(lam[0], cp.Expression):
+        L = cp.diag(cp.hstack([lam[i] * np.ones(d) for i, d in enumerate(dims)]))
+    else:
+        L = np.diag(np.repeat(np.asarray(lam, dtype=float), dims))
     QE = Q @ E
     return blocks_([[M, blocks_([[QE], [np.zeros((m, k))]])], [blocks_([[QE.T, np.zeros((k, m))]]), -L]])
 
@@ -208,7 +213,7 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
     for i in block.decoupled:
         others = [j for j in range(n) if j != i]
         cons += [Pk[i, others] == 0 for Pk in P]
-    size = n + block.n_other + len(lam)
+    size = n + block.n_other + sum(u.E.shape[1] for u in block.uncertain)
     for k in range(N):
         dP = (P[k + 1] - P[k]) / h
         for Q in (P[k], P[k + 1]):

@@ -77,7 +77,21 @@ def _registry() -> dict[str, BuiltinModel]:
         "tabuada2007", "the classical one-sampler event-triggered loop of Tabuada (2007) as a ClosedLoop "
         "(tau parameter 'tau')", TabuadaConfig, tabuada_loop, tabuada_initial_state, tuple(TABUADA_MISSIONS),
         certifiable="one-sampler linear certificate (closed form and tight P(eta)), identical to the linear-loop path")
-    return {m.name: m for m in (SEARCH_AND_RESCUE, tabuada)}
+    from ._hover_trust import HOVER_TRUST_MISSIONS, HoverTrustConfig, hover_trust_initial_state, hover_trust_loop
+    from ._linear_hai import LINEAR_HAI_MISSIONS, LinearHAIConfig, linear_hai_initial_state, linear_hai_loop
+
+    linear = BuiltinModel(
+        "linear_hai", "a linear five-state human-autonomy loop (vehicle, performance, trust with momentum; tau "
+        "parameters 'h_status' and 'h_intervention')", LinearHAIConfig, linear_hai_loop, linear_hai_initial_state,
+        tuple(LINEAR_HAI_MISSIONS),
+        certifiable="two-sampler small-gain certificate at its equilibrium (dense blocks; linear, so exact)")
+    hover = BuiltinModel(
+        "hover_trust", "the paper's commander chain with an asymmetric 'quick to lose, slow to gain' trust, on a "
+        "hovering swarm around a fixed centre", HoverTrustConfig, hover_trust_loop, hover_trust_initial_state,
+        tuple(HOVER_TRUST_MISSIONS),
+        certifiable="two-sampler small-gain certificate at its equilibrium, local on a box (dense blocks, "
+                    "interval bound of the cohesion and trust nonlinearities)")
+    return {m.name: m for m in (SEARCH_AND_RESCUE, tabuada, linear, hover)}
 
 
 MODELS: Mapping[str, BuiltinModel] = _registry()

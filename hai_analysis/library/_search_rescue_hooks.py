@@ -28,10 +28,14 @@ def commander_convergence(loop, params, tol: float = CONVERGENCE_TOL):
     """``(criterion, tol, metric)``: ``max(|P - P*|, |T - T*|) <= tol`` at the horizon."""
     P_star, T_star, _ = commander_equilibrium(loop, dict(params or {}))
 
+    def series(traj) -> np.ndarray:
+        return np.maximum(np.abs(traj.state("P") - P_star), np.abs(traj.state("T") - T_star))
+
     def criterion(traj, z0) -> tuple[bool, float]:
-        d = float(max(abs(traj.state("P")[-1] - P_star), abs(traj.state("T")[-1] - T_star)))
+        d = float(series(traj)[-1])
         return bool(traj.success and np.isfinite(d) and d <= tol), d
 
+    criterion.series = series          # the distance along the arc, for settle times in sweeps
     return criterion, tol, "max(|P-P*|, |T-T*|) at horizon"
 
 
@@ -54,9 +58,20 @@ def paper_summary(loop, traj, params) -> dict:
     }
 
 
+def certification(config, params, options, *, mode="design", taus=None, region_radius=None):
+    """The registry's certification hook: :func:`._search_rescue_problem.search_and_rescue_problem`."""
+    from ._search_rescue_problem import REGION_RADIUS, search_and_rescue_problem
+
+    opts = dict(options)
+    radius = region_radius if region_radius is not None else opts.get("region_radius", REGION_RADIUS)
+    return search_and_rescue_problem(config, manifold_kind=opts.get("manifold", "forced"), mode=mode, params=params,
+                                     taus=taus, region_radius=radius, hooks=bool(opts.get("hooks", True)))
+
+
 SEARCH_AND_RESCUE = BuiltinModel(
     "search_and_rescue", "the paper's swarm search-and-rescue example (10 agents, 10 survivors)",
     SearchRescueConfig, search_and_rescue, mission_initial_state, tuple(MISSIONS),
-    convergence=commander_convergence, summary_extras=paper_summary,
+    convergence=commander_convergence, summary_extras=paper_summary, certification=certification,
+    certify_options=("manifold", "hooks", "region_radius"),
     certifiable="two-sampler small-gain certificate relative to the forced steady-state motion (or the reference "
                 "with controller=feedforward), local on |x_p| <= 0.1 km; the reference itself is not certified")

@@ -101,6 +101,34 @@ class ClosedLoop:
     hybrid: HybridSystem
     symbols: Mapping[str, ca.SX] = field(repr=False, default_factory=dict)
     samplers: SamplerSet = field(default_factory=SamplerSet)
+    output_rules: Mapping = field(repr=False, default_factory=dict)
+
+    def with_triggers(self, plant_trigger: TriggerRule, commander_trigger: TriggerRule | None) -> "ClosedLoop":
+        """The same blocks, parameters and outputs re-assembled with other trigger rules.
+
+        Used to simulate a certificate's own trigger rules or periodic sampling.
+        """
+        return assemble(self.name, commander=self.commander, dynamics=self.dynamics, status=self.status,
+                        performance=self.performance, trust=self.trust, plant_trigger=plant_trigger,
+                        commander_trigger=commander_trigger, params=self.params, outputs=dict(self.output_rules),
+                        jump_order=tuple(SAMPLERS[k] for k in (self.hybrid.jump_order or range(len(self.samplers))))
+                        if len(self.samplers) == 2 else SAMPLERS)
+
+    def fingerprint(self, params=None) -> str:
+        """SHA-256 of the compiled flow, jump, guard and output Functions and the parameter values.
+
+        Two loops with the same fingerprint compute the same hybrid system; a
+        certificate stores it so that a verifier rebuilding the model from data
+        knows it has the same model.  ``params`` (a vector or overrides) are the
+        values the certificate is about; default: the loop's defaults.
+        """
+        import hashlib
+
+        h = self.hybrid
+        funs = [h.flow, h.flow_margin, h.outputs] + [f for jc in h.jumps for f in (jc.guard, jc.jump_map)]
+        text = ("".join(f.serialize() for f in funs) + repr(tuple(h.param_names))
+                + repr(np.asarray(self._p(params)).tolist()))
+        return hashlib.sha256(text.encode()).hexdigest()
 
     def tau_overrides(self, taus) -> dict[str, float]:
         """Parameter overrides from ``{sampler name: tau}`` (or one number for every sampler)."""
@@ -366,4 +394,5 @@ def assemble(
     symbols = MappingProxyType(dict(t=t, z=z, p=p, **{f"sig_{k}": v for k, v in
                                                      dict(Ya=Ya, Ys=Ys, Yc=Yc, e_m=e_m, e_u=e_u).items()}))
     return ClosedLoop(name, dynamics, status, performance, trust, commander, plant_trigger, commander_trigger,
-                      params, MappingProxyType(slices), MappingProxyType(F), hybrid, symbols, record)
+                      params, MappingProxyType(slices), MappingProxyType(F), hybrid, symbols, record,
+                      MappingProxyType(dict(outputs or {})))

@@ -9,20 +9,22 @@ Boundaries: a system + initial states -> :func:`empirical_boundary` ->
 
 from ._boundary import (
     BOUNDARY_GRID_POINTS,
-    COMMANDER_TOL,
     DECAY_FRACTION,
+    EQUILIBRIUM_TOL,
     BoundaryResult,
-    commander_converges,
     empirical_boundary,
+    equilibrium_convergence,
+    model_convergence,
     norm_decays,
 )
 from ._cert_validation import PATTERNS, U_TOL, falsify_certificate, validate_certificate
 from ._linear_validation import validate_linear_certificate
+from ._validate_any import validate_any
 from ._sweep import DEFAULT_LOCAL_MODE, LOCAL_MODES, run_sweep
 from ._validation_report import ArcResult, ValidationReport
 from ._sweep_plots import plot_convergence, plot_samples_saved
 from ._sweep_result import SweepResult
-from ._sweep_runs import COLUMNS, settle_time
+from ._sweep_runs import COLUMNS, TAU_COLUMNS, settle_time
 from ._sweep_spec import DISTRIBUTIONS, Distribution, SweepSpec, SweepSpecError
 
 __all__ = [
@@ -33,12 +35,14 @@ __all__ = [
     "falsify_certificate",
     "validate_certificate",
     "validate_linear_certificate",
+    "validate_any",
     "BOUNDARY_GRID_POINTS",
-    "COMMANDER_TOL",
     "DECAY_FRACTION",
+    "EQUILIBRIUM_TOL",
     "BoundaryResult",
-    "commander_converges",
     "empirical_boundary",
+    "equilibrium_convergence",
+    "model_convergence",
     "norm_decays",
     "DEFAULT_LOCAL_MODE",
     "LOCAL_MODES",
@@ -47,6 +51,7 @@ __all__ = [
     "plot_samples_saved",
     "SweepResult",
     "COLUMNS",
+    "TAU_COLUMNS",
     "settle_time",
     "DISTRIBUTIONS",
     "Distribution",

@@ -11,67 +11,143 @@ in tau (stable below the boundary, unstable above); every evaluated point is
 checked against that, and stable points above an unstable one are reported
 in :attr:`BoundaryResult.non_monotone`, never hidden.
 
-Criteria (named tolerances):
-
-* the paper's commander block (a :class:`~hai_analysis.loop.ClosedLoop`):
-  ``max(|P - P*|, |T - T*|) <= COMMANDER_TOL`` at the horizon, with ``A_c =
-  (P*, T*)`` from :func:`~hai_analysis.reporting.commander_equilibrium`;
-* a generic :class:`~hai_analysis.simulate.HybridSystem`:
-  ``|x(T)| <= DECAY_FRACTION |x(0)|`` over the non-timer states.
-
-A run that ends early (non-finite state, too many jumps, ...) is unstable.
-Both criteria depend on the horizon: a slowly converging loop near the
-boundary needs a long horizon, so the empirical boundary is a lower estimate.
+Criteria ``(criterion, threshold, metric name)``, ``criterion(traj, z0) ->
+(converged, metric)``: :func:`model_convergence` for a built-in model (its
+registry hook, else the generic one), :func:`equilibrium_convergence` for a
+:class:`~hai_analysis.loop.ClosedLoop` (distance to its operating point) and
+:func:`norm_decays` for a :class:`~hai_analysis.simulate.HybridSystem`.  A
+criterion may carry ``criterion.series(traj)``, its metric at every point of
+``traj.t`` (sweeps use it for the settle time).  A run that ends early is
+unstable.  Every criterion depends on the horizon, so the empirical boundary
+is a lower estimate.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from .._errors import ParameterError
-from ..reporting import CONVERGENCE_TOL
+from ._boundary_plot import BoundaryResult
 
-__all__ = ["BoundaryResult", "empirical_boundary", "commander_converges", "norm_decays",
-           "COMMANDER_TOL", "DECAY_FRACTION", "BOUNDARY_GRID_POINTS", "SAMPLERS"]
+__all__ = ["BoundaryResult", "empirical_boundary", "equilibrium_convergence", "model_convergence", "norm_decays",
+           "EQUILIBRIUM_TOL", "EQUILIBRIUM_PARTS", "DECAY_FRACTION", "BOUNDARY_GRID_POINTS", "ALL_SAMPLERS"]
 
-#: Commander block: converged when ``max(|P-P*|, |T-T*|)`` at the horizon is at most this.
-COMMANDER_TOL = CONVERGENCE_TOL
+#: Generic loop: converged when ``max |z - z*|`` over :data:`EQUILIBRIUM_PARTS` at the horizon is at most this.
+EQUILIBRIUM_TOL = 1e-2
+#: Parts of ``z`` compared with the operating point (timers and interface memories are left out).
+EQUILIBRIUM_PARTS = ("X", "S", "P", "T", "R")
 #: Generic system: converged when the state norm at the horizon is at most this fraction of its initial value.
 DECAY_FRACTION = 0.1
 #: Points of the grid on which the verdict is evaluated before bisection.
 BOUNDARY_GRID_POINTS = 9
-#: Which minimum inter-sample times a :class:`ClosedLoop` boundary varies.
-SAMPLERS = {"both": ("tau_p", "tau_c"), "plant": ("tau_p",), "commander": ("tau_c",)}
-#: Prefix of timer states, left out of the generic norm.
+#: Values of ``sampler`` that vary every sampler's tau together.
+ALL_SAMPLERS = ("both", "all")
+#: Prefix of timer states of a generic HybridSystem, left out of its norm.
 TIMER_PREFIX = "eta"
 
 Criterion = Callable[[Any, np.ndarray], tuple[bool, float]]
 
 
-def commander_converges(loop, params, tol: float = COMMANDER_TOL) -> tuple[Criterion, float, str]:
-    """The commander-block criterion: ``(criterion, threshold, metric name)``.
+def equilibrium_convergence(loop, params=None, tol: float = EQUILIBRIUM_TOL, z_guess=None
+                            ) -> tuple[Criterion, float, str]:
+    """The generic criterion of a loop: distance to its operating point at the horizon.
 
-    ``criterion(traj, z0) -> (converged, metric)`` with metric
-    ``max(|P - P*|, |T - T*|)`` at the end and ``A_c`` from
-    :func:`~hai_analysis.reporting.commander_equilibrium` at ``params``.
+    Parameters
+    ----------
+    loop : ClosedLoop
+    params : mapping or array_like, optional
+        Parameter overrides or vector at which the operating point is found.
+    tol : float
+        Threshold on the distance (:data:`EQUILIBRIUM_TOL`, in the states' own units).
+    z_guess : array_like, optional
+        Start of the Newton search (zeros when omitted).
+
+    Returns
+    -------
+    tuple
+        ``(criterion, tol, metric name)``: metric ``max |z - z*|`` over the
+        parts :data:`EQUILIBRIUM_PARTS` of the final state, ``z*`` from
+        :func:`~hai_analysis.loop.find_operating_point` (timers and interface
+        memories are left out: the operating point does not fix them);
+        ``criterion.series(traj)`` is that distance at every point.
+
+    Raises
+    ------
+    ModelDefinitionError
+        No operating point near the guess (a plant driven by a time-varying
+        input has none: give the model a ``convergence`` hook instead).
     """
-    from ..reporting import commander_equilibrium
+    from ..loop import find_operating_point
 
-    P_star, T_star, _ = commander_equilibrium(loop, dict(params or {}))
+    guess = np.zeros(loop.n_z) if z_guess is None else np.asarray(z_guess, dtype=float)
+    op = find_operating_point(loop, guess, params=params)
+    idx = np.concatenate([np.arange(loop.n_z)[loop.slices[k]] for k in EQUILIBRIUM_PARTS])
+    target = np.concatenate([np.atleast_1d(np.asarray(getattr(op, k), dtype=float)).ravel()
+                             for k in EQUILIBRIUM_PARTS])
+
+    def series(traj) -> np.ndarray:
+        return np.max(np.abs(traj.x[:, idx] - target), axis=1, initial=0.0)
 
     def criterion(traj, z0) -> tuple[bool, float]:
-        d = float(max(abs(traj.state("P")[-1] - P_star), abs(traj.state("T")[-1] - T_star)))
+        d = float(series(traj)[-1])
         return bool(traj.success and np.isfinite(d) and d <= tol), d
 
-    return criterion, tol, "max(|P-P*|, |T-T*|) at horizon"
+    criterion.series = series
+    return criterion, float(tol), "max |z - z*| over X, S, P, T, R at horizon"
+
+
+def model_convergence(spec, loop, params: Mapping[str, float] | None = None) -> tuple[Criterion, float, str]:
+    """What "the loop converged" means for a built-in model.
+
+    Parameters
+    ----------
+    spec : BuiltinModel
+        The registry entry (:data:`hai_analysis.library.MODELS`).
+    loop : ClosedLoop
+        The loop built from it.
+    params : mapping, optional
+        Parameter overrides (the hook's and the operating point's).
+
+    Returns
+    -------
+    tuple
+        ``spec.convergence(loop, params)`` when the model has the hook, else
+        :func:`equilibrium_convergence` searched from the first mission's
+        initial state.
+
+    Examples
+    --------
+    >>> from hai_analysis.library import MODELS, tabuada_loop
+    >>> check, tol, metric = model_convergence(MODELS["tabuada2007"], tabuada_loop())
+    >>> tol
+    0.01
+    """
+    params = dict(params or {})
+    if spec.convergence is not None:
+        return spec.convergence(loop, params)
+    guess = spec.initial_state(loop, spec.missions[0], loop.param_values(params)) if spec.missions else None
+    return equilibrium_convergence(loop, params, z_guess=guess)
 
 
 def norm_decays(system, states: Sequence[str] | None = None, fraction: float = DECAY_FRACTION
                 ) -> tuple[Criterion, float, str]:
-    """The generic criterion: ``|x(T)| / |x(0)| <= fraction`` over ``states`` (default: all but timers)."""
+    """The criterion of a generic hybrid system: ``|x(T)| / |x(0)| <= fraction``.
+
+    Parameters
+    ----------
+    system : HybridSystem
+    states : sequence of str, optional
+        States in the norm (default: all but the timers ``eta*``).
+    fraction : float
+        Threshold (:data:`DECAY_FRACTION`).
+
+    Returns
+    -------
+    tuple
+        ``(criterion, fraction, "|x(T)| / |x(0)|")``.
+    """
     names = list(states) if states is not None else [n for n in system.state_names if not n.startswith(TIMER_PREFIX)]
     idx = [system.state_names.index(n) for n in names]
 
@@ -83,84 +159,12 @@ def norm_decays(system, states: Sequence[str] | None = None, fraction: float = D
     return criterion, fraction, "|x(T)| / |x(0)|"
 
 
-@dataclass(frozen=True, eq=False)
-class BoundaryResult:
-    """An empirical stability boundary (see :func:`empirical_boundary`).
-
-    Attributes
-    ----------
-    tau : float
-        Largest tau verified stable below the first unstable one (``nan`` if
-        ``tau_lo`` is already unstable; ``tau_hi`` if nothing failed).
-    bracket : tuple of float
-        ``(stable, unstable)`` at the end of bisection (``inf`` if unbracketed).
-    taus, stable, worst_metric : numpy.ndarray
-        Every evaluated tau (sorted), its verdict and the worst metric over
-        initial states and patterns.
-    threshold : float
-        Metric threshold of the criterion; ``metric`` names the metric.
-    non_monotone : numpy.ndarray
-        Stable taus above the smallest unstable tau: where the monotonicity
-        bisection assumes fails.  Empty when the verdicts are monotone.
-    certified_tau : float or None
-        A certified bound to compare with.
-    sampler, patterns, horizon, status
-        What was varied, the sampling patterns, the horizon and a sentence.
-    """
-
-    tau: float
-    bracket: tuple[float, float]
-    taus: np.ndarray
-    stable: np.ndarray
-    worst_metric: np.ndarray
-    threshold: float
-    metric: str
-    non_monotone: np.ndarray
-    certified_tau: float | None
-    sampler: str
-    patterns: tuple[str, ...]
-    horizon: float
-    status: str
-
-    @property
-    def conservatism_ratio(self) -> float:
-        """``tau / certified_tau``: >= 1 for a sound certificate, 1 when tight (``nan`` without one)."""
-        if self.certified_tau is None or not np.isfinite(self.tau):
-            return float("nan")
-        return float(self.tau / self.certified_tau)
-
-    @property
-    def monotone(self) -> bool:
-        """Whether every evaluated verdict agrees with a single boundary."""
-        return self.non_monotone.size == 0
-
-    def to_pandas(self):
-        """The evaluated points: ``tau, stable, worst_metric, non_monotone``."""
-        import pandas as pd
-
-        return pd.DataFrame({"tau": self.taus, "stable": self.stable, "worst_metric": self.worst_metric,
-                             "non_monotone": np.isin(self.taus, self.non_monotone)})
-
-    def plot(self, ax=None) -> dict[str, Any]:
-        """Worst metric against tau with the threshold, the empirical boundary and the certified tau.
-
-        Returns
-        -------
-        dict
-            ``{"stable", "unstable", "non_monotone", "threshold", "boundary", "certified"}`` artists
-            (``None`` where absent) and ``"axes"``.
-        """
-        from ._boundary_plot import plot_boundary
-
-        return plot_boundary(self, ax=ax)
-
-
 def _jump_orders(system, patterns, is_loop: bool) -> dict[str, tuple[int, ...]]:
     names = tuple(jc.name for jc in system.jumps)
     nominal = tuple(system.jump_order) if system.jump_order is not None else tuple(range(len(names)))
-    if patterns is None:
-        patterns = ("plant-first", "commander-first") if is_loop else (("nominal", "reversed") if len(names) > 1
-                                                                      else ("nominal",))
+    if patterns is None:   # a loop's jump components are named after its samplers
+        patterns = (tuple(f"{n}-first" for n in names) if is_loop else ("nominal", "reversed")) \
+            if len(names) > 1 else ("nominal",)
     orders = {}
     for pat in patterns:
         if isinstance(pat, str) and pat.endswith("-first") and pat[:-len("-first")] in names:
@@ -176,56 +180,82 @@ def _jump_orders(system, patterns, is_loop: bool) -> dict[str, tuple[int, ...]]:
     return orders
 
 
-def _tau_names(system, sampler: str, is_loop: bool) -> tuple[str, ...]:
-    if is_loop or sampler in ("plant", "commander"):
-        if sampler not in SAMPLERS:
-            raise ParameterError(f"sampler must be one of {', '.join(SAMPLERS)}; got {sampler!r}")
-        names = SAMPLERS[sampler]
-    else:
-        if sampler != "both":
-            raise ParameterError(f"sampler must be one of {', '.join(SAMPLERS)}; got {sampler!r}")
-        names = tuple(n for n in system.param_names if n == "tau" or n.startswith("tau_"))
-    missing = [n for n in names if n not in system.param_names] or ([] if names else ["tau"])
-    if missing:
-        raise ParameterError(f"{system.name} has no parameter {', '.join(missing)}; sampler={sampler!r} varies "
-                             f"{', '.join(names) or 'tau'}; its parameters are {', '.join(system.param_names)}")
+def _tau_names(system, hybrid, sampler: str, is_loop: bool) -> tuple[str, ...]:
+    """The tau parameters ``sampler`` varies: from the loop's sampler record, or ``tau``/``tau_*`` of a system."""
+    if is_loop:
+        available = system.samplers.names
+        if sampler in ALL_SAMPLERS:
+            return system.samplers.tau_names
+        if sampler not in available:
+            raise ParameterError(f"{system.name} has no sampler {sampler!r}; its samplers are {', '.join(available)}; "
+                                 f"give sampler= one of {', '.join(ALL_SAMPLERS + available)}")
+        return (system.samplers[sampler].tau,)
+    if sampler not in ALL_SAMPLERS:
+        raise ParameterError(f"sampler={sampler!r} needs a ClosedLoop (its samplers record their tau parameters); "
+                             f"for a {type(system).__name__} give sampler='both', which varies every parameter "
+                             "named tau or tau_*")
+    names = tuple(n for n in hybrid.param_names if n == "tau" or n.startswith("tau_"))
+    if not names:
+        raise ParameterError(f"{hybrid.name} has no parameter named tau or tau_*; its parameters are "
+                             f"{', '.join(hybrid.param_names)}")
     return names
+
+
+def _initial_states(system, initial_states, initial_state, is_loop: bool, base) -> list[np.ndarray]:
+    z0s = []
+    for z in initial_states:
+        if isinstance(z, str):
+            if not is_loop or initial_state is None:
+                raise ParameterError(f"initial state {z!r}: a mission name needs a ClosedLoop and initial_state= "
+                                     "(e.g. hai_analysis.library.MODELS[name].initial_state)")
+            z = initial_state(system, z, base)
+        z0s.append(np.asarray(z, dtype=float))
+    if not z0s:
+        raise ParameterError("initial_states is empty; give at least one initial state")
+    return z0s
 
 
 def empirical_boundary(system, initial_states, *, sampler: str = "both", tau_lo: float, tau_hi: float,
                        tol: float, patterns: Sequence[str] | None = None, horizon: float,
                        params: dict[str, float] | None = None, certified_tau: float | None = None,
                        criterion: tuple[Criterion, float, str] | None = None,
+                       initial_state: Callable | None = None,
                        grid_points: int = BOUNDARY_GRID_POINTS, settings=None) -> BoundaryResult:
     """The largest tau at which every simulated trajectory converges (grid, then bisection).
 
     Parameters
     ----------
     system : ClosedLoop or HybridSystem
-        The paper's loop (commander criterion) or any hybrid system (norm criterion).
+        A loop (samplers from :attr:`ClosedLoop.samplers`) or any hybrid system.
     initial_states : sequence of array_like or of str
-        Initial states; for a ``ClosedLoop`` also mission names (``"A"``, ...).
-    sampler : {"both", "plant", "commander"}
-        Which tau to vary: ``tau_p = tau_c = tau``, ``tau_p`` or ``tau_c`` (the
-        other keeps its value in ``params``).  A generic system with
-        ``"both"`` varies every parameter named ``tau`` or ``tau_*``.
+        Initial states; for a ``ClosedLoop`` also mission names, turned into
+        states by ``initial_state``.
+    sampler : str
+        Which tau to vary: ``"both"`` (or ``"all"``) every sampler's, or one
+        sampler of the loop by name (``"plant"``, ``"commander"``; the others
+        keep their value in ``params``).  A generic system takes ``"both"``
+        only and varies every parameter named ``tau`` or ``tau_*``.
     tau_lo, tau_hi : float
         Search interval, ``0 < tau_lo < tau_hi``.
     tol : float
         Width of the final bisection bracket (s).
     patterns : sequence of str, optional
         Jump orders: ``"<component>-first"`` (``"plant-first"``,
-        ``"commander-first"``), ``"nominal"``, ``"reversed"``.  Default: both
-        orders for two samplers, ``"nominal"`` for one.
+        ``"commander-first"``), ``"nominal"``, ``"reversed"``.  Default: each
+        sampler first in turn for two samplers, ``"nominal"`` for one.
     horizon : float
         Simulated time of every run (s).
     params : dict, optional
-        Other parameter overrides (e.g. ``{"tau_p": 0.1}``).
+        Other parameter overrides (e.g. ``loop.tau_overrides({"plant": 0.1})``).
     certified_tau : float, optional
         A certified bound, reported as :attr:`BoundaryResult.conservatism_ratio`.
     criterion : tuple, optional
-        ``(criterion, threshold, name)`` as from :func:`commander_converges` or
-        :func:`norm_decays`; chosen from the system type when omitted.
+        ``(criterion, threshold, name)`` as from :func:`model_convergence`;
+        default :func:`equilibrium_convergence` (from the first initial state)
+        for a loop, :func:`norm_decays` for a hybrid system.
+    initial_state : callable, optional
+        ``initial_state(loop, mission, params) -> z0`` for mission names
+        (:attr:`BuiltinModel.initial_state <hai_analysis.library.BuiltinModel>`).
     grid_points : int
         Grid size before bisection (:data:`BOUNDARY_GRID_POINTS`).
     settings : SimulationSettings, optional
@@ -237,11 +267,13 @@ def empirical_boundary(system, initial_states, *, sampler: str = "both", tau_lo:
 
     Examples
     --------
-    >>> from hai_analysis.library import classical_etc_loop
-    >>> sys = classical_etc_loop([[0, 1], [-2, 3]], [[0], [1]], [[1, -4]], sigma=0.0)
-    >>> res = empirical_boundary(sys, [[1, 0, 1, 0, 0]], tau_lo=0.05, tau_hi=1.0, tol=0.01,
-    ...                          horizon=60.0, certified_tau=0.16186)   # doctest: +SKIP
-    >>> round(res.tau, 2), round(res.conservatism_ratio, 1)               # doctest: +SKIP
+    >>> from hai_analysis.library import MODELS, tabuada_loop
+    >>> loop, spec = tabuada_loop(), MODELS["tabuada2007"]
+    >>> res = empirical_boundary(loop, ["unit_x1"], tau_lo=0.1, tau_hi=1.0, tol=0.01, horizon=40.0,
+    ...                          initial_state=spec.initial_state,
+    ...                          criterion=model_convergence(spec, loop))  # doctest: +SKIP
+    >>> round(res.tau, 2)                                                  # doctest: +SKIP
+    0.59
     """
     from ..loop import ClosedLoop
     from ..simulate import Simulator
@@ -252,23 +284,12 @@ def empirical_boundary(system, initial_states, *, sampler: str = "both", tau_lo:
         raise ParameterError(f"need 0 < tau_lo < tau_hi and tol > 0; got tau_lo={tau_lo}, tau_hi={tau_hi}, tol={tol}")
     if grid_points < 2:
         raise ParameterError(f"grid_points must be >= 2; got {grid_points}")
-    tau_names = _tau_names(hybrid, sampler, is_loop)
+    tau_names = _tau_names(system, hybrid, sampler, is_loop)
     orders = _jump_orders(hybrid, patterns, is_loop)
     params = dict(params or {})
-    base = hybrid.params(params)
-    z0s = []
-    for z in initial_states:
-        if isinstance(z, str):
-            if not is_loop:
-                raise ParameterError(f"initial state {z!r}: mission names need a ClosedLoop")
-            from ..library import mission_initial_state
-
-            z = mission_initial_state(system, z, base)
-        z0s.append(np.asarray(z, dtype=float))
-    if not z0s:
-        raise ParameterError("initial_states is empty; give at least one initial state")
+    z0s = _initial_states(system, initial_states, initial_state, is_loop, hybrid.params(params))
     if criterion is None:
-        criterion = commander_converges(system, params) if is_loop else norm_decays(hybrid)
+        criterion = equilibrium_convergence(system, params, z_guess=z0s[0]) if is_loop else norm_decays(hybrid)
     check, threshold, metric_name = criterion
     sims = {name: Simulator(hybrid.with_jump_order(order), settings) for name, order in orders.items()}
     evaluated: dict[float, tuple[bool, float]] = {}
@@ -306,4 +327,4 @@ def empirical_boundary(system, initial_states, *, sampler: str = "both", tau_lo:
         status += f"; NOT monotone: stable at {', '.join(f'{t:.4g}' for t in non_mono)} above an unstable tau"
     return BoundaryResult(tau, bracket, taus, stable, worst, float(threshold), metric_name, non_mono,
                           None if certified_tau is None else float(certified_tau), sampler, tuple(orders),
-                          float(horizon), status)
+                          float(horizon), status, tau_names)

@@ -20,7 +20,7 @@ from typing import Any, Iterator
 from .._atomic import atomic_write
 from .._errors import ParameterError
 from ._sweep_result import RUNS_FILE, SPEC_FILE, SweepResult
-from ._sweep_runs import RUN_KEY, chunk_plan, simulate_chunk, typed_frame
+from ._sweep_runs import RUN_KEY, chunk_plan, convergence_info, simulate_chunk, typed_frame
 from ._sweep_spec import SweepSpec
 
 __all__ = ["run_sweep", "LOCAL_MODES", "DEFAULT_LOCAL_MODE", "PARTS_PREFIX"]
@@ -102,8 +102,9 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out_dir: str | os.PathLike, *
     spec : SweepSpec or path
         The sweep, or the path of its TOML file.
     out_dir : path
-        Output folder (created).  Holds ``runs.parquet``, ``spec.json`` and
-        the folder of part files ``parts-<digest>/``.
+        Output folder (created).  Holds ``runs.parquet``, ``spec.json`` (the
+        spec, its digest, the convergence criterion and run metadata) and the
+        folder of part files ``parts-<digest>/``.
     scheduler : None, str or distributed.Client, optional
         ``None``: the local default (:data:`DEFAULT_LOCAL_MODE`, no set-up);
         ``"processes"``, ``"threads"``, ``"synchronous"`` (:data:`LOCAL_MODES`);
@@ -167,9 +168,11 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out_dir: str | os.PathLike, *
     table = typed_frame(pd.concat(frames, ignore_index=True), tuple(spec.kappa))
     table = table.sort_values(list(RUN_KEY), kind="mergesort").reset_index(drop=True)
     _write_parquet(out / RUNS_FILE, table)
-    meta = {"spec": spec.to_dict(), "digest": spec.digest(), "n_runs": int(len(table)), "n_tasks": len(plan),
+    convergence = convergence_info(spec)
+    meta = {"spec": spec.to_dict(), "digest": spec.digest(), "convergence": convergence,
+            "n_runs": int(len(table)), "n_tasks": len(plan),
             "tasks_run": len(todo), "tasks_resumed": len(plan) - len(todo),
             "scheduler": scheduler if isinstance(scheduler, str) or scheduler is None else type(scheduler).__name__,
             "elapsed_s": time.perf_counter() - started}
     atomic_write(out / SPEC_FILE, lambda fh: fh.write(json.dumps(meta, indent=2, default=str)), binary=False)
-    return SweepResult(table=table, spec=spec, out_dir=out)
+    return SweepResult(table=table, spec=spec, out_dir=out, convergence=convergence)

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from ._sweep_runs import TAU_COLUMNS
+
 __all__ = ["plot_samples_saved", "plot_convergence", "SWEEP_STYLE"]
 
 #: Style of the sweep figures (applied with ``rc_context`` only).
@@ -24,8 +26,14 @@ LOG_TICK_SUBS = (1.0, 2.0, 5.0)
 SAVED_CMAP = "viridis"
 
 
+#: The summary's tau columns: the plant's (y of a grid, the only one of a one-sampler model) and the commander's (x).
+TAU_Y, TAU_X = TAU_COLUMNS
+
+
 def _diagonal(summary) -> bool:
-    return bool(np.allclose(summary["tau_p"], summary["tau_c"]))
+    """One tau axis: every sampler ran at the same tau, or the model has one sampler (``tau_commander`` is nan)."""
+    x = summary[TAU_X]
+    return bool(x.isna().all() or np.allclose(summary[TAU_Y], x))
 
 
 def _tick_positions(n: int) -> np.ndarray:
@@ -40,9 +48,10 @@ def plot_samples_saved(summary, ax=None) -> dict[str, Any]:
     summary : pandas.DataFrame
         :meth:`SweepResult.summary`.
     ax : matplotlib.axes.Axes or sequence of Axes, optional
-        For a ``tau = tau_p = tau_c`` sweep one Axes (missions x tau); for a
-        ``tau_p x tau_c`` grid one Axes per mission (``tau_c`` across,
-        ``tau_p`` up).  New ones when omitted.
+        For a sweep with one tau for every sampler (or a one-sampler model)
+        one Axes (missions x tau); for a ``tau_plant x tau_commander`` grid one
+        Axes per mission (``tau_commander`` across, ``tau_plant`` up).  New
+        ones when omitted.
 
     Returns
     -------
@@ -65,33 +74,33 @@ def plot_samples_saved(summary, ax=None) -> dict[str, Any]:
         norm = plt.Normalize(min(vmin, 0.0), 1.0)
         meshes = []
         if diagonal:
-            taus = np.unique(summary["tau_c"])
-            grid = summary.pivot_table(index="mission", columns="tau_c", values="saved_fraction").reindex(missions)
+            taus = np.unique(summary[TAU_Y])
+            grid = summary.pivot_table(index="mission", columns=TAU_Y, values="saved_fraction").reindex(missions)
             meshes.append(axes[0].pcolormesh(np.arange(taus.size + 1), np.arange(len(missions) + 1),
                                              grid.to_numpy(), cmap=SAVED_CMAP, norm=norm))
             ticks = _tick_positions(taus.size)
             axes[0].set_xticks(ticks + 0.5, [f"{taus[i]:.3g}" for i in ticks])
             axes[0].set_yticks(np.arange(len(missions)) + 0.5, missions)
-            axes[0].set_xlabel("tau = tau_p = tau_c [s]")
+            axes[0].set_xlabel("tau (every sampler) [s]")
             axes[0].set_ylabel("mission")
             axes[0].set_title("samples saved vs periodic at min(tau), mean over commanders")
         else:
             for a, m in zip(axes, missions):
                 sub = summary[summary["mission"] == m]
-                grid = sub.pivot_table(index="tau_p", columns="tau_c", values="saved_fraction")
+                grid = sub.pivot_table(index=TAU_Y, columns=TAU_X, values="saved_fraction")
                 meshes.append(a.pcolormesh(np.arange(grid.shape[1] + 1), np.arange(grid.shape[0] + 1),
                                            grid.to_numpy(), cmap=SAVED_CMAP, norm=norm))
                 for axis, values in (("x", grid.columns), ("y", grid.index)):
                     ticks = _tick_positions(len(values))
                     getattr(a, f"set_{axis}ticks")(ticks + 0.5, [f"{values[i]:.3g}" for i in ticks])
-                a.set_xlabel("tau_c [s]")
-                a.set_ylabel("tau_p [s]")
+                a.set_xlabel(f"{TAU_X} [s]")
+                a.set_ylabel(f"{TAU_Y} [s]")
                 a.set_title(f"mission {m}: samples saved")
         cbar = fig.colorbar(meshes[0], ax=axes, label="fraction of samples saved")
     return {"meshes": meshes, "colorbar": cbar, "axes": axes}
 
 
-def plot_convergence(summary, ax=None) -> dict[str, Any]:
+def plot_convergence(summary, ax=None, metric: str | None = None) -> dict[str, Any]:
     """Fraction of the commander population whose simulation converges, against tau.
 
     A dashed ``certified`` curve per mission is added when the summary has
@@ -104,13 +113,16 @@ def plot_convergence(summary, ax=None) -> dict[str, Any]:
         :meth:`SweepResult.summary`.
     ax : matplotlib.axes.Axes, optional
         Axes to draw on (a new figure when omitted).
+    metric : str, optional
+        Name of the convergence metric, for the title
+        (:attr:`SweepResult.convergence`).
 
     Returns
     -------
     dict
         ``{"simulated": [Line2D...], "certified": [Line2D...], "axes": Axes}``.
-        For a ``tau_p x tau_c`` grid, x is ``tau_c`` and there is one curve per
-        mission and ``tau_p``.
+        For a ``tau_plant x tau_commander`` grid, x is ``tau_commander`` and
+        there is one curve per mission and ``tau_plant``.
     """
     import matplotlib.pyplot as plt
     from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
@@ -119,16 +131,17 @@ def plot_convergence(summary, ax=None) -> dict[str, Any]:
         if ax is None:
             _, ax = plt.subplots()
         diagonal = _diagonal(summary)
-        groups = ["mission"] if diagonal else ["mission", "tau_p"]
+        groups = ["mission"] if diagonal else ["mission", TAU_Y]
+        x_col = TAU_Y if diagonal else TAU_X
         simulated, certified = [], []
         for key, sub in summary.groupby(groups, sort=True):
             key = key if isinstance(key, tuple) else (key,)
-            label = f"mission {key[0]}" + ("" if diagonal else f", tau_p = {key[1]:.3g}")
-            sub = sub.sort_values("tau_c")
-            (line,) = ax.plot(sub["tau_c"], sub["converged_fraction"], marker="o", markersize=3, label=label)
+            label = f"mission {key[0]}" + ("" if diagonal else f", {TAU_Y} = {key[1]:.3g}")
+            sub = sub.sort_values(x_col)
+            (line,) = ax.plot(sub[x_col], sub["converged_fraction"], marker="o", markersize=3, label=label)
             simulated.append(line)
             if sub["certified_fraction"].notna().any():
-                (cl,) = ax.plot(sub["tau_c"], sub["certified_fraction"], linestyle="--", color=line.get_color(),
+                (cl,) = ax.plot(sub[x_col], sub["certified_fraction"], linestyle="--", color=line.get_color(),
                                 label=f"{label} (certified)")
                 certified.append(cl)
         ax.set_xscale("log")
@@ -136,8 +149,8 @@ def plot_convergence(summary, ax=None) -> dict[str, Any]:
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.03, 1.03)
-        ax.set_xlabel("tau = tau_p = tau_c [s]" if diagonal else "tau_c [s]")
+        ax.set_xlabel("tau (every sampler) [s]" if diagonal else f"{TAU_X} [s]")
         ax.set_ylabel("fraction of commanders converging")
-        ax.set_title("q_c within CONVERGENCE_TOL of A_c at the horizon")
+        ax.set_title("converged at the horizon" + (f" ({metric} within its threshold)" if metric else ""))
         ax.legend(loc="best")
     return {"simulated": simulated, "certified": certified, "axes": ax}

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
+from ._sweep_runs import TAU_COLUMNS
 from ._sweep_spec import SweepSpec
 
 __all__ = ["SweepResult", "RUNS_FILE", "SPEC_FILE", "GROUP_KEY"]
@@ -16,7 +17,7 @@ RUNS_FILE = "runs.parquet"
 #: The checked spec and run metadata in the output folder.
 SPEC_FILE = "spec.json"
 #: Runs that share these columns differ only by commander (one point of the summary).
-GROUP_KEY = ("mission", "tau_p", "tau_c")
+GROUP_KEY = ("mission",) + TAU_COLUMNS
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,35 +27,40 @@ class SweepResult:
     Attributes
     ----------
     table : pandas.DataFrame
-        Sorted by ``(mission, tau_p, tau_c, commander)``.  Columns:
+        Sorted by ``(mission, tau_plant, tau_commander, commander)``.  Columns
+        (the same for every model):
 
-        - ``mission, tau_p, tau_c, commander`` and ``kappa_<name>``, the
-          commander's sampled parameters;
-        - ``P_star, T_star``: the commander equilibrium ``A_c`` for *this
-          commander's* parameters (:func:`~hai_analysis.reporting.commander_equilibrium`);
-        - ``P_end, T_end, distance_to_A_c`` (``max(|P-P*|, |T-T*|)`` at the horizon),
-          ``converged`` (run ended normally and ``distance_to_A_c <=``
-          :data:`~hai_analysis.reporting.CONVERGENCE_TOL`), ``settle_time``
-          (first time after which the distance stays within that tolerance;
-          ``nan`` when not converged);
+        - ``mission``, ``tau_plant, tau_commander`` (the tau each sampler ran
+          with; ``nan`` where the model has no such sampler), ``commander`` and
+          ``kappa_<name>``, the commander's sampled parameters;
+        - ``metric``: the model's convergence metric at the horizon
+          (:func:`~hai_analysis.validate.model_convergence`; named in
+          :attr:`convergence`), ``nan`` when there is nothing to converge to;
+          ``converged`` (the criterion holds: run ended normally and metric
+          at most the threshold); ``settle_time`` (first time after which the
+          metric stays within the threshold; ``nan`` when not converged or when
+          the criterion gives no metric series);
         - ``plant_samples, commander_samples``, ``periodic_samples`` (a periodic
-          sampler at ``min(tau_p, tau_c)`` over the horizon), ``plant_saved``,
-          ``commander_saved`` (periodic minus event-triggered) and
-          ``saved_fraction = 1 - (plant + commander) / (2 periodic)``;
+          sampler at the smallest tau of the run over the horizon),
+          ``plant_saved, commander_saved`` (periodic minus event-triggered; 0 for an
+          absent sampler) and ``saved_fraction = 1 - (sum of samples) / (n_samplers periodic)``;
         - ``termination`` (a :class:`~hai_analysis.simulate.TerminationCause` name), ``t_end``;
         - ``certificate_margin``: ``nan`` here.  It is filled when a certificate
           is given (:meth:`with_certificate_margins`; positive = the run's
-          ``(tau_p, tau_c)`` lies inside the certified region).  The column is
-          always present so the schema is stable.
+          taus lie inside the certified region).  The column is always present
+          so the schema is stable.
     spec : SweepSpec
         The sweep.
     out_dir : pathlib.Path or None
         Where it was written.
+    convergence : mapping
+        ``{"metric": name, "threshold": value}`` of the criterion (empty when unknown).
     """
 
     table: Any
     spec: SweepSpec
     out_dir: Path | None = None
+    convergence: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
     def load(cls, out_dir: str | Path) -> "SweepResult":
@@ -64,19 +70,20 @@ class SweepResult:
         from ._sweep_spec import Distribution
 
         out = Path(out_dir)
-        meta = json.loads((out / SPEC_FILE).read_text(encoding="utf-8"))["spec"]
+        written = json.loads((out / SPEC_FILE).read_text(encoding="utf-8"))
+        meta = written["spec"]
         kappa = {k: Distribution(v.pop("dist"), v) for k, v in meta.pop("kappa").items()}
         meta["tau_pairs"] = tuple(tuple(p) for p in meta["tau_pairs"])
         meta["missions"] = tuple(meta["missions"])
         spec = SweepSpec(kappa=kappa, **meta)
-        return cls(pd.read_parquet(out / RUNS_FILE), spec, out)
+        return cls(pd.read_parquet(out / RUNS_FILE), spec, out, written.get("convergence", {}))
 
     def to_pandas(self):
         """A copy of :attr:`table`."""
         return self.table.copy()
 
     def summary(self):
-        """One row per ``(mission, tau_p, tau_c)`` over the commander population.
+        """One row per ``(mission, tau_plant, tau_commander)`` over the commander population.
 
         Returns
         -------
@@ -89,7 +96,7 @@ class SweepResult:
         t = self.table
         g = t.assign(_early=t["termination"] != "END_OF_HORIZON",
                      _cert=(t["certificate_margin"] > 0).where(t["certificate_margin"].notna())
-                     ).groupby(list(GROUP_KEY), sort=True)
+                     ).groupby(list(GROUP_KEY), sort=True, dropna=False)
         return g.agg(runs=("commander", "size"), converged_fraction=("converged", "mean"),
                      certified_fraction=("_cert", "mean"), saved_fraction=("saved_fraction", "mean"),
                      commander_saved=("commander_saved", "mean"), settle_time_median=("settle_time", "median"),
@@ -103,8 +110,8 @@ class SweepResult:
         margins : array_like or callable
             One margin per row of :attr:`table` (in its order), or a callable
             ``margins(row) -> float`` applied to each row; positive means the
-            run's ``(tau_p, tau_c)`` and commander are covered by a certificate
-            (for example ``min(tau_p* - tau_p, tau_c* - tau_c)``).
+            run's taus and commander are covered by a certificate (for example
+            ``min(tau_plant* - tau_plant, tau_commander* - tau_commander)``).
 
         Returns
         -------
@@ -123,6 +130,11 @@ class SweepResult:
         """Heat map of the mean ``saved_fraction`` against tau for each mission.
 
         See :func:`~hai_analysis.validate.plot_samples_saved`.
+
+        Returns
+        -------
+        dict
+            The artists.
         """
         from ._sweep_plots import plot_samples_saved
 
@@ -132,7 +144,12 @@ class SweepResult:
         """Fraction of the commander population that converges against tau.
 
         See :func:`~hai_analysis.validate.plot_convergence`.
+
+        Returns
+        -------
+        dict
+            The artists.
         """
         from ._sweep_plots import plot_convergence
 
-        return plot_convergence(self.summary(), ax=ax)
+        return plot_convergence(self.summary(), ax=ax, metric=self.convergence.get("metric"))

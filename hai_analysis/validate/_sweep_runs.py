@@ -1,38 +1,58 @@
 """One task of a sweep: one mission for a chunk of commanders at every tau, on one compiled Simulator.
 
 This module holds what runs on a worker (local process, thread or a remote
-Dask worker): it imports only the model and simulation layers and returns a
-:class:`pandas.DataFrame` with the columns of :data:`COLUMNS`.
+Dask worker): it imports only the model and simulation layers and the
+convergence criteria (:func:`~hai_analysis.validate.model_convergence`), and
+returns a :class:`pandas.DataFrame` with the columns of :data:`COLUMNS`.
+A model without a commander sampler has ``tau_commander = nan`` and
+``commander_samples = commander_saved = 0``.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
 
+from ..loop import SAMPLERS
 from ._sweep_spec import SweepSpec
 
-__all__ = ["COLUMNS", "KAPPA_PREFIX", "simulate_chunk", "chunk_plan", "settle_time"]
+__all__ = ["COLUMNS", "TAU_COLUMNS", "KAPPA_PREFIX", "simulate_chunk", "chunk_plan", "settle_time",
+           "convergence_info"]
 
+#: One tau column per sampler name: ``tau_plant``, ``tau_commander`` (``nan`` where the model lacks the sampler).
+TAU_COLUMNS = tuple(f"tau_{name}" for name in SAMPLERS)
+#: Sample counts per sampler name and periodic minus event-triggered per sampler name (0 where absent).
+SAMPLE_COLUMNS = tuple(f"{name}_samples" for name in SAMPLERS)
+SAVED_COLUMNS = tuple(f"{name}_saved" for name in SAMPLERS)
 #: Columns of the run table, in order (``kappa_<name>`` columns follow ``commander``).
 COLUMNS = (
-    "mission", "tau_p", "tau_c", "commander",
-    "P_star", "T_star", "P_end", "T_end", "distance_to_A_c", "converged", "settle_time",
-    "plant_samples", "commander_samples", "periodic_samples",
-    "plant_saved", "commander_saved", "saved_fraction",
-    "termination", "t_end", "certificate_margin",
+    ("mission",) + TAU_COLUMNS + ("commander", "metric", "converged", "settle_time")
+    + SAMPLE_COLUMNS + ("periodic_samples",) + SAVED_COLUMNS
+    + ("saved_fraction", "termination", "t_end", "certificate_margin")
 )
 #: Prefix of the per-commander parameter columns.
 KAPPA_PREFIX = "kappa_"
-#: Number of samplers compared with periodic sampling (plant and commander).
-N_SAMPLERS = 2
 #: Sort key of the table: results do not depend on which task finished first.
-RUN_KEY = ("mission", "tau_p", "tau_c", "commander")
+RUN_KEY = ("mission",) + TAU_COLUMNS + ("commander",)
+#: Integer columns of the table.
+INT_COLUMNS = ("commander",) + SAMPLE_COLUMNS + ("periodic_samples",) + SAVED_COLUMNS
 
 
 def chunk_plan(spec: SweepSpec) -> list[tuple[str, int, tuple[int, ...]]]:
-    """The tasks of a sweep: ``(mission, chunk index, commander ids)``, in a fixed order."""
+    """The tasks of a sweep, in a fixed order.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+
+    Returns
+    -------
+    list of tuple
+        ``(mission, chunk index, commander ids)``: each mission x each chunk of
+        ``spec.chunk_size`` commanders.
+    """
     ids = list(range(spec.n_commanders))
     chunks = [tuple(ids[i:i + spec.chunk_size]) for i in range(0, len(ids), spec.chunk_size)]
     return [(m, k, c) for m in spec.missions for k, c in enumerate(chunks)]
@@ -63,12 +83,49 @@ def settle_time(t: np.ndarray, distance: np.ndarray, tol: float) -> float:
     return float(t[0]) if above.size == 0 else float(t[above[-1] + 1])
 
 
+def _criterion(builtin, loop, params):
+    """The model's criterion at ``params``, or ``None`` when it has nothing to converge to."""
+    from .._errors import ModelDefinitionError, ParameterError
+    from ._boundary import model_convergence
+
+    try:
+        return model_convergence(builtin, loop, params)
+    except (ParameterError, ModelDefinitionError):
+        return None
+
+
+def convergence_info(spec: SweepSpec) -> dict:
+    """The convergence criterion of a sweep, for ``spec.json`` and :attr:`SweepResult.convergence`.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+
+    Returns
+    -------
+    dict
+        ``{"metric": name, "threshold": value}`` of the model's criterion
+        (:func:`~hai_analysis.validate.model_convergence`) at the spec's
+        settings and commander 0's traits; both ``None`` when the criterion
+        cannot be built there.
+    """
+    from ..library import resolve_model
+
+    builtin, _, loop, overrides = resolve_model(spec.model, spec.settings)
+    found = _criterion(builtin, loop, {**overrides, **spec.commander_kappa(0)})
+    return {"metric": found[2], "threshold": float(found[1])} if found else {"metric": None, "threshold": None}
+
+
 def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
-    """Simulate one mission for ``commanders`` at every ``(tau_p, tau_c)`` of ``spec``.
+    """Simulate one mission for ``commanders`` at every tau of ``spec``.
 
     The model is built and compiled once (one
     :class:`~hai_analysis.simulate.Simulator` for the whole task) and only
-    the parameter vector changes between runs.
+    the parameter vector changes between runs.  The convergence criterion is
+    the model's (:func:`~hai_analysis.validate.model_convergence`), built
+    once per commander at its parameters; where it has nothing to converge
+    to (no equilibrium for these traits) ``metric`` is ``nan`` and the run
+    counts as not converged.
 
     Parameters
     ----------
@@ -87,40 +144,41 @@ def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
     """
     import pandas as pd
 
-    from .._errors import ParameterError
-    from ..library import MODELS, resolve_model
-    from ..reporting import CONVERGENCE_TOL, commander_equilibrium
+    from ..library import resolve_model
     from ..simulate import SimulationSettings, Simulator
 
-    _, _, loop, overrides = resolve_model(spec.model, spec.settings)
-    initial_state = MODELS[spec.model].initial_state
+    builtin, _, loop, overrides = resolve_model(spec.model, spec.settings)
+    present = loop.samplers.names
     sim = Simulator(loop.hybrid, SimulationSettings(**spec.simulation))
     rows = []
     for c in commanders:
         kappa = spec.commander_kappa(c)
         base = {**overrides, **kappa}
-        try:
-            P_star, T_star, _ = commander_equilibrium(loop, base)
-        except ParameterError:  # no equilibrium for these traits: nothing to converge to
-            P_star = T_star = float("nan")
-        for tau_p, tau_c in spec.tau_pairs:
-            p = loop.param_values({**base, "tau_p": tau_p, "tau_c": tau_c})
-            traj = sim.run(initial_state(loop, mission, p), (0.0, spec.horizon), params=p)
-            dist = np.maximum(np.abs(traj.state("P") - P_star), np.abs(traj.state("T") - T_star))
-            d_end = float(dist[-1])
-            converged = bool(traj.success and np.isfinite(d_end) and d_end <= CONVERGENCE_TOL)
-            n_plant, n_cmd = traj.sample_count("plant"), traj.sample_count("commander")
-            periodic = traj.periodic_sample_count(min(tau_p, tau_c))
+        found = _criterion(builtin, loop, base)
+        for pair in spec.tau_pairs:
+            chosen = {n: v for n, v in zip(SAMPLERS, pair) if v is not None and n in present}
+            p = loop.param_values({**base, **loop.tau_overrides(chosen)})
+            taus = loop.taus(p)
+            z0 = builtin.initial_state(loop, mission, p)
+            traj = sim.run(z0, (0.0, spec.horizon), params=p)
+            converged, metric, settle = False, float("nan"), float("nan")
+            if found is not None:
+                check, tol, _ = found
+                converged, metric = check(traj, z0)
+                series = getattr(check, "series", None)
+                if converged and series is not None:
+                    settle = settle_time(traj.t, np.asarray(series(traj), dtype=float), tol)
+            counts = {n: traj.sample_count(n) for n in present}
+            periodic = traj.periodic_sample_count(min(taus.values()))
+            total = periodic * len(counts)
             rows.append({
-                "mission": mission, "tau_p": tau_p, "tau_c": tau_c, "commander": int(c),
-                **{KAPPA_PREFIX + k: v for k, v in kappa.items()},
-                "P_star": P_star, "T_star": T_star,
-                "P_end": float(traj.state("P")[-1]), "T_end": float(traj.state("T")[-1]),
-                "distance_to_A_c": d_end, "converged": converged,
-                "settle_time": settle_time(traj.t, dist, CONVERGENCE_TOL) if converged else float("nan"),
-                "plant_samples": n_plant, "commander_samples": n_cmd, "periodic_samples": periodic,
-                "plant_saved": periodic - n_plant, "commander_saved": periodic - n_cmd,
-                "saved_fraction": 1.0 - (n_plant + n_cmd) / (N_SAMPLERS * periodic) if periodic else float("nan"),
+                "mission": mission, **{col: taus.get(n, math.nan) for col, n in zip(TAU_COLUMNS, SAMPLERS)},
+                "commander": int(c), **{KAPPA_PREFIX + k: v for k, v in kappa.items()},
+                "metric": float(metric), "converged": bool(converged), "settle_time": settle,
+                **{col: counts.get(n, 0) for col, n in zip(SAMPLE_COLUMNS, SAMPLERS)},
+                "periodic_samples": periodic,
+                **{col: periodic - counts[n] if n in counts else 0 for col, n in zip(SAVED_COLUMNS, SAMPLERS)},
+                "saved_fraction": 1.0 - sum(counts.values()) / total if total else float("nan"),
                 "termination": traj.termination.name, "t_end": float(traj.t[-1]),
                 "certificate_margin": float("nan"),
             })
@@ -128,17 +186,29 @@ def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
 
 
 def typed_frame(df, kappa_names: tuple[str, ...]):
-    """Columns in schema order with fixed dtypes (so every part and every run mode agree)."""
+    """Columns in schema order with fixed dtypes (so every part and every run mode agree).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Rows of runs.
+    kappa_names : tuple of str
+        The sampled commander parameters (their ``kappa_<name>`` columns follow ``commander``).
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
     kappa_cols = [KAPPA_PREFIX + k for k in kappa_names]
-    order = list(COLUMNS[:4]) + kappa_cols + list(COLUMNS[4:])
-    ints = ("commander", "plant_samples", "commander_samples", "periodic_samples", "plant_saved", "commander_saved")
+    split = COLUMNS.index("commander") + 1
+    order = list(COLUMNS[:split]) + kappa_cols + list(COLUMNS[split:])
     df = df.reindex(columns=order)
     for col in order:
         if col in ("mission", "termination"):
             df[col] = df[col].astype(str)
         elif col == "converged":
             df[col] = df[col].astype(bool)
-        elif col in ints:
+        elif col in INT_COLUMNS:
             df[col] = df[col].astype("int64")
         else:
             df[col] = df[col].astype("float64")

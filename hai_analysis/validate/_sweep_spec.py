@@ -1,7 +1,9 @@
 """The sweep specification: a TOML file of data (never code) and its checks.
 
 A sweep runs one built-in model over missions x a grid of minimum
-inter-sample times x a seeded population of commanders.  The file is read
+inter-sample times (per sampler, by the sampler names of
+:attr:`ClosedLoop.samplers <hai_analysis.loop.ClosedLoop.samplers>`) x a
+seeded population of commanders.  The file is read
 with :mod:`tomllib` and every key is checked; an error names the bad key and
 says how to fix it.  See ``docs/sweeps.md`` for the format.
 """
@@ -9,6 +11,7 @@ says how to fix it.  See ``docs/sweeps.md`` for the format.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import tomllib
@@ -20,8 +23,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from .._errors import ParameterError
+from ..loop import SAMPLERS
 
-__all__ = ["SweepSpec", "Distribution", "SweepSpecError", "DISTRIBUTIONS", "DEFAULT_CHUNK_SIZE"]
+__all__ = ["SweepSpec", "Distribution", "SweepSpecError", "DISTRIBUTIONS", "DEFAULT_CHUNK_SIZE", "TAU_KEYS"]
 
 #: Commanders per task: one task simulates one mission for this many commanders at every tau.
 DEFAULT_CHUNK_SIZE = 10
@@ -34,8 +38,12 @@ DISTRIBUTIONS: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 _TOP_KEYS = ("model", "sweep", "commanders", "simulation")
 _MODEL_KEYS = ("name", "settings")
-_SWEEP_KEYS = ("missions", "tau", "tau_p", "tau_c", "horizon", "chunk_size")
+#: ``[sweep]`` keys of the per-sampler grids, in sampler order: ``tau_plant``, ``tau_commander``.
+TAU_KEYS = tuple(f"tau_{name}" for name in SAMPLERS)
+_SWEEP_KEYS = ("missions", "tau") + TAU_KEYS + ("horizon", "chunk_size")
 _COMMANDER_KEYS = ("n", "seed", "kappa")
+#: Without a ``[commanders]`` table: one commander with the model's parameters.
+_DEFAULT_COMMANDERS = {"n": 1, "seed": 0}
 _GRID_KEYS = ("start", "stop", "num", "spacing")
 _SPACINGS = ("linear", "log")
 
@@ -158,14 +166,17 @@ class SweepSpec:
     settings : mapping of str to str
         Overrides of the model's settings or parameters, as for ``--set``.
     missions : tuple of str
-        Missions to run.
-    tau_pairs : tuple of (float, float)
-        The ``(tau_p, tau_c)`` grid: the diagonal ``tau_p = tau_c = tau`` for
-        ``tau = [...]``, else the product of ``tau_p`` and ``tau_c``.
+        Missions to run (names of the model's missions, exactly).
+    tau_pairs : tuple of (float or None, float or None)
+        The ``(plant, commander)`` grid (one entry per name of
+        :data:`~hai_analysis.loop.SAMPLERS`): ``(tau, tau)`` for ``tau = [...]``
+        (every sampler of the model; a one-sampler model ignores the second),
+        else the product of ``tau_plant`` and ``tau_commander``, ``None``
+        where a sampler has no grid (it keeps the model's value).
     horizon : float
         Simulated time of every run (s).
     n_commanders, seed : int
-        Population size and seed.
+        Population size and seed (1 and 0 without a ``[commanders]`` table).
     kappa : mapping of str to Distribution
         Distribution of each sampled commander parameter; the others keep
         the model's value.
@@ -178,7 +189,7 @@ class SweepSpec:
     model: str
     settings: Mapping[str, str]
     missions: tuple[str, ...]
-    tau_pairs: tuple[tuple[float, float], ...]
+    tau_pairs: tuple[tuple[float | None, ...], ...]
     horizon: float
     n_commanders: int
     seed: int
@@ -223,12 +234,13 @@ class SweepSpec:
     def from_dict(cls, data: Mapping[str, Any]) -> "SweepSpec":
         """Check a spec given as the dict :func:`tomllib.loads` returns (see :meth:`from_toml`)."""
         _check_keys(dict(data), _TOP_KEYS, "spec")
-        for key in ("model", "sweep", "commanders"):
+        for key in ("model", "sweep"):
             if key not in data:
                 raise _fail(key, "missing table", f"add a [{key}] table (see docs/sweeps.md)")
         model = _check_keys(data["model"], _MODEL_KEYS, "model")
         if not isinstance(model.get("name"), str):
-            raise _fail("model.name", "missing or not a string", 'write name = "search_and_rescue"')
+            raise _fail("model.name", "missing or not a string", "write name = ... with a built-in model "
+                        "(hai-analysis models lists them)")
         raw_settings = _check_keys(model.get("settings", {}), tuple(model.get("settings", {})), "model.settings")
         settings = {}
         for k, v in raw_settings.items():
@@ -238,16 +250,19 @@ class SweepSpec:
         sweep = _check_keys(data["sweep"], _SWEEP_KEYS, "sweep")
         missions = sweep.get("missions")
         if not isinstance(missions, list) or not missions or not all(isinstance(m, str) for m in missions):
-            raise _fail("sweep.missions", f"must be a non-empty list of names, got {missions!r}", 'write missions = ["A", "B", "C"]')
-        if "tau" in sweep and ({"tau_p", "tau_c"} & set(sweep)):
-            raise _fail("sweep", "give either tau (tau_p = tau_c) or tau_p and tau_c, not both", "remove one form")
+            raise _fail("sweep.missions", f"must be a non-empty list of names, got {missions!r}",
+                        "write missions = [...] with some of the model's missions")
+        per_sampler = [k for k in TAU_KEYS if k in sweep]
+        if "tau" in sweep and per_sampler:
+            raise _fail("sweep", f"give either tau (every sampler) or {' and/or '.join(TAU_KEYS)}, not both",
+                        "remove one form")
         if "tau" in sweep:
-            pairs = tuple((t, t) for t in _grid(sweep["tau"], "sweep.tau"))
-        elif {"tau_p", "tau_c"} <= set(sweep):
-            tp, tc = _grid(sweep["tau_p"], "sweep.tau_p"), _grid(sweep["tau_c"], "sweep.tau_c")
-            pairs = tuple((a, b) for a in tp for b in tc)
+            pairs = tuple((t,) * len(TAU_KEYS) for t in _grid(sweep["tau"], "sweep.tau"))
+        elif per_sampler:
+            grids = [_grid(sweep[k], f"sweep.{k}") if k in sweep else (None,) for k in TAU_KEYS]
+            pairs = tuple(itertools.product(*grids))
         else:
-            raise _fail("sweep", "no tau grid", "add tau = [...] (tau_p = tau_c) or both tau_p = [...] and tau_c = [...]")
+            raise _fail("sweep", "no tau grid", f"add tau = [...] (every sampler) or {' and/or '.join(TAU_KEYS)}")
         if "horizon" not in sweep:
             raise _fail("sweep.horizon", "missing", "add horizon = 40.0 (seconds)")
         horizon = _number(sweep["horizon"], "sweep.horizon")
@@ -256,7 +271,7 @@ class SweepSpec:
         chunk = sweep.get("chunk_size", DEFAULT_CHUNK_SIZE)
         if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
             raise _fail("sweep.chunk_size", f"must be an integer >= 1, got {chunk!r}", "write chunk_size = 10")
-        com = _check_keys(data["commanders"], _COMMANDER_KEYS, "commanders")
+        com = _check_keys(data.get("commanders", dict(_DEFAULT_COMMANDERS)), _COMMANDER_KEYS, "commanders")
         for key in ("n", "seed"):
             v = com.get(key)
             if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "n" else 0):
@@ -267,13 +282,13 @@ class SweepSpec:
             raise _fail("commanders.kappa", "must be a table of distributions", "write [commanders.kappa.trust_rate]")
         kappa = {k: Distribution.from_table(v, f"commanders.kappa.{k}") for k, v in sorted(kappa_tab.items())}
         simulation = dict(_check_keys(data.get("simulation", {}), tuple(data.get("simulation", {})), "simulation"))
-        spec = cls(model["name"], settings, tuple(m.upper() for m in missions), pairs, horizon, com["n"], com["seed"],
+        spec = cls(model["name"], settings, tuple(missions), pairs, horizon, com["n"], com["seed"],
                    kappa, chunk, simulation)
-        spec._check_against_model()
+        spec._check_against_model(tuple(per_sampler))
         return spec
 
-    def _check_against_model(self) -> None:
-        """Check names against the model: missions, settings, kappa names, simulation keys."""
+    def _check_against_model(self, tau_keys: tuple[str, ...] = ()) -> None:
+        """Check names against the model: missions, settings, sampler grids, kappa names, simulation keys."""
         from ..library import MODELS, resolve_model
         from ..simulate import SimulationSettings
 
@@ -287,11 +302,15 @@ class SweepSpec:
             _, _, loop, _ = resolve_model(self.model, self.settings)
         except ParameterError as err:
             raise _fail("model.settings", str(err), "remove or rename that setting") from None
+        for name, key in zip(SAMPLERS, TAU_KEYS):
+            if key in tau_keys and name not in loop.samplers:
+                raise _fail(f"sweep.{key}", f"{self.model} has no {name} sampler (its samplers: "
+                            f"{', '.join(loop.samplers.names)})", f"use tau or tau_{loop.samplers.names[0]}")
         allowed = loop.trust.kappa_names
         for k in self.kappa:
             if k not in allowed:
                 raise _fail(f"commanders.kappa.{k}", f"{k!r} is not a commander parameter of {self.model}",
-                            f"use some of {', '.join(allowed)}")
+                            f"use some of {', '.join(allowed)}" if allowed else "remove it: the model has none")
         try:
             SimulationSettings(**self.simulation)
         except (TypeError, ParameterError) as err:

@@ -98,7 +98,7 @@ class ValidationReport:
 
         rows = []
         for a in self.arcs:
-            row = {"arc": a.arc, "pattern": a.pattern, "jump_order": a.jump_order, "tau_p": a.tau_p, "tau_c": a.tau_c,
+            row = {"arc": a.arc, "pattern": a.pattern, "jump_order": a.jump_order, "tau_plant": a.tau_p, "tau_commander": a.tau_c,
                    "termination": a.termination, "n_jumps": a.n_jumps, "U0": a.U0, "U_end": a.U_end,
                    "observed_rate": a.observed_rate}
             row.update({f"margin_{k}": a.margins[k] for k in CHECKS})
@@ -109,7 +109,7 @@ class ValidationReport:
     def to_dict(self) -> dict:
         """JSON-ready summary (no series)."""
         return {"passed": self.passed, "arcs": len(self.arcs), "kappa": self.kappa, "manifold": self.manifold,
-                "tau_p": self.tau_p, "tau_c": self.tau_c, "horizon": self.horizon, "seed": self.seed,
+                "tau_plant": self.tau_p, "tau_commander": self.tau_c, "horizon": self.horizon, "seed": self.seed,
                 "checks": self.counts(), "decrease_rates": self.decrease_rates(), "failures": self.failures()[:20]}
 
     def summary(self) -> str:

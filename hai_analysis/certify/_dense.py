@@ -1,0 +1,156 @@
+"""Dense linear blocks of any closed loop, with a sound interval bound of the linearisation remainder.
+
+The default construction of the general pipeline, used when a model
+supplies no blocks hook.  In the offset coordinates ``q`` of
+:func:`~hai_analysis.loop.offset_coordinates` the block states are
+
+    xi_p = [x_p, e_m, w_p],   xi_c = [x_c, e_u, w_c]
+
+(every component but the timers).  The flow ``xi' = f(xi)`` is linearised at
+``q = 0`` by CasADi Jacobians, ``A = Df(0)``.  On the box
+``B = {|xi_k| <= r for every k}`` the remainder ``f(xi) - A xi`` of each
+block's rows satisfies, by the mean-value inequality along the segment
+``[0, xi]`` (inside ``B`` since ``B`` is convex and contains 0),
+
+    |f_i(xi) - A_i xi| <= sup_{zeta in B} ||Df_i(zeta) - A_i||_2 |xi| =: delta_i |xi|,
+
+and the bound is taken row by row: an interval enclosure of the Jacobian
+over ``B`` (:func:`~hai_analysis.certify._interval.jacobian_enclosure`,
+outward-rounded mpmath intervals) gives, for row ``k``, the columns ``S_k``
+whose entries vary on ``B`` and ``delta_k >= sup_B ||Df_k - A_k||_2`` over
+them (:func:`~hai_analysis.certify._interval.deviation_norm_bound`); the
+other entries are constant on ``B``.  So ``|f_k(xi) - A_k xi| <= delta_k
+|xi_{S_k}|``, and each nonlinear row enters its block as a scalar uncertain
+input ``v_k`` with ``|v_k| <= delta_k |G_k [xi_i; xi_j]|`` (``G_k`` selects
+``S_k``).  Rows that are linear on ``B`` get none, so a linear loop is
+certified exactly (and globally).
+
+Requirements, each checked with a clear error: the flow in ``q`` does not
+depend on time or on the timers (a time-varying manifold needs a model hook);
+each sampler's jump resets its own error exactly and keeps every other block
+state (``w_i`` kept: interface memory that a sample changes needs a hook).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .._errors import CertificateError
+from ._interval import deviation_norm_bound, jacobian_enclosure
+from ._problem import BlockContext, BlockCoordinates, BlockData
+from ._two_block import LinearBlock, UncertainInput
+
+__all__ = ["dense_blocks", "block_indices", "JUMP_EXACT_TOL", "JUMP_CHECK_POINTS"]
+
+#: A jump is linear (reset/keep) when it matches ``J q`` to this, relative to ``max(1, |q|)``.
+JUMP_EXACT_TOL = 1e-12
+#: Random points of the box at which the reset/keep structure of every jump is checked.
+JUMP_CHECK_POINTS = 64
+#: Seed of those points.
+JUMP_CHECK_SEED = 0
+
+
+def block_indices(oc) -> dict[str, tuple[int, ...]]:
+    """Indices into ``q`` of ``xi_p = [x_p, e_m, w_p]`` and ``xi_c = [x_c, e_u, w_c]``."""
+    s = oc.slices
+
+    def rng(*keys):
+        return tuple(i for k in keys for i in range(s[k].start, s[k].stop))
+
+    return {"plant": rng("x_p", "e_m", "w_p"), "commander": rng("x_c", "e_u", "w_c")}
+
+
+def _error_mask(oc, idx, key) -> np.ndarray:
+    s = oc.slices[key]
+    return np.array([s.start <= i < s.stop for i in idx])
+
+
+def dense_blocks(ctx: BlockContext) -> BlockData:
+    """Dense blocks with the interval remainder bound on the box of half-width ``ctx.region_radius``.
+
+    Raises
+    ------
+    CertificateError
+        If the flow depends on time or timers, a jump is not a reset/keep map,
+        or the interval evaluation meets an operation it cannot enclose.
+    """
+    oc, p, r = ctx.offsets, np.asarray(ctx.params, float), float(ctx.region_radius)
+    idx = block_indices(oc)
+    sel = list(idx["plant"]) + list(idx["commander"])
+    n_q, n_p = len(oc.names), len(idx["plant"])
+    t, q = ca.SX.sym("t"), ca.SX.sym("q", n_q)
+    dq = oc.flow(t, q, p)
+    timers = [i for i, nm in enumerate(oc.names) if nm.startswith("eta_")]
+    if ca.depends_on(dq[sel], t):
+        raise CertificateError("the flow in offset coordinates depends on time, so the dense interval bound does not "
+                               "apply; give a constant operating point or a model blocks hook that bounds the "
+                               "time-varying remainder")
+    if timers and ca.depends_on(dq[sel], ca.vertcat(*[q[i] for i in timers])):
+        raise CertificateError("the flow of the block states depends on a timer; the dense blocks need a flow "
+                               "that does not (give a blocks hook)")
+    xi = ca.SX.sym("xi", len(sel))
+    q_of_xi = ca.SX.zeros(n_q)
+    for k, i in enumerate(sel):
+        q_of_xi[i] = xi[k]
+    f = ca.Function("block_flow", [xi], [ca.substitute(dq[sel], q, q_of_xi)])
+    A = np.asarray(ca.Function("A", [xi], [ca.jacobian(f(xi), xi)])(np.zeros(len(sel))))
+    if not np.all(np.isfinite(A)):
+        raise CertificateError("the Jacobian of the flow at the set is not finite (the loop is not differentiable "
+                               "there); choose another operating point")
+    enc = jacobian_enclosure(f, 0, [np.tile([-r, r], (len(sel), 1))])
+    varies = (enc[:, :, 0] != A) | (enc[:, :, 1] != A)
+    J = {}
+    rng = np.random.default_rng(JUMP_CHECK_SEED)
+    for smp in ctx.loop.samplers:
+        err_key = "e_m" if smp.name == "plant" else "e_u"
+        keep = np.ones(n_q)
+        keep[oc.slices[err_key]] = 0.0
+        G = oc.jump(smp.name)
+        for _ in range(JUMP_CHECK_POINTS):
+            qs = np.zeros(n_q)
+            qs[sel] = rng.uniform(-r, r, len(sel))
+            qs[timers] = rng.uniform(0.0, 1.0, len(timers))
+            got = np.asarray(G(0.0, qs, p)).ravel()
+            want = keep * qs
+            bad = [k for k in sel if abs(got[k] - want[k]) > JUMP_EXACT_TOL * max(1.0, np.linalg.norm(qs))]
+            if bad:
+                raise CertificateError(
+                    f"the {smp.name} sampler's jump does not reset {err_key} and keep the other block states "
+                    f"exactly (component {oc.names[bad[0]]}: {got[bad[0]]:.6g} after the jump, expected "
+                    f"{want[bad[0]]:.6g}); interface memory that a sample changes needs a model blocks hook")
+        J[smp.name] = np.diag(1.0 - _error_mask(oc, idx[smp.name], err_key).astype(float))
+    names = {k: tuple(oc.names[i] for i in v) for k, v in idx.items()}
+    n_c = len(idx["commander"])
+    names = {k: tuple(oc.names[i] for i in v) for k, v in idx.items()}
+    order = {"plant": list(range(len(sel))), "commander": list(range(n_p, len(sel))) + list(range(n_p))}
+    rows = {"plant": range(n_p), "commander": range(n_p, len(sel))}
+    deltas = {}
+
+    def unc(block: str):
+        """One scalar uncertain input per row that varies on the box (none for a linear loop)."""
+        out, first = [], rows[block].start
+        for k in rows[block]:
+            cols = np.flatnonzero(varies[k])
+            if not cols.size:
+                continue
+            delta = deviation_norm_bound(enc[k:k + 1, cols], A[k:k + 1, cols])
+            E = np.zeros((len(rows[block]), 1))
+            E[k - first, 0] = 1.0
+            G = np.zeros((cols.size, len(sel)))
+            for m, j in enumerate(cols):
+                G[m, order[block].index(j)] = 1.0
+            out.append(UncertainInput(f"remainder of {oc.names[sel[k]]}", E, G, delta))
+            deltas[oc.names[sel[k]]] = delta
+        return tuple(out)
+
+    plant = LinearBlock("plant", A[:n_p, :n_p], A[:n_p, n_p:], J["plant"], names["plant"], unc("plant"))
+    commander = None
+    if "commander" in ctx.loop.samplers and n_c:
+        commander = LinearBlock("commander", A[n_p:, n_p:], A[n_p:, :n_p], J["commander"], names["commander"],
+                                unc("commander"))
+    coords = {k: BlockCoordinates(v, np.eye(len(v))) for k, v in idx.items()}
+    region = {"radius": r, "norm": "max", "components": [oc.names[i] for i in sel], "bounds": "both blocks",
+              "method": "interval enclosure of the flow Jacobian over the box, row by row (mpmath, outward rounding)",
+              "delta": deltas, "global": not deltas}
+    return BlockData(plant, commander, coords, region, "dense")

@@ -1,0 +1,41 @@
+"""One reader for every certificate file: :func:`load_certificate` dispatches on the stored kind."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .._errors import CertificateError
+from ._certificate import Certificate
+from ._json_file import load_json
+from ._sg_certificate import SG_KIND, SmallGainCertificate
+
+__all__ = ["load_certificate", "CERTIFICATE_KINDS"]
+
+#: Kinds of certificate files: the two-block small-gain certificate and the two linear-loop methods.
+CERTIFICATE_KINDS = (SG_KIND, "linear-closed-form", "linear-tight")
+
+
+def load_certificate(path: str | Path):
+    """Read and validate any certificate file.
+
+    Returns
+    -------
+    SmallGainCertificate or Certificate
+
+    Raises
+    ------
+    CertificateError
+        Naming the file and the problem (unreadable, wrong kind, wrong format version, missing keys, ...).
+    """
+    data = load_json(path)
+    try:
+        if data.get("kind") == SG_KIND:
+            return SmallGainCertificate.from_dict(data)
+        if "kind" in data:
+            raise CertificateError(f"unknown certificate kind {data['kind']!r}; kinds: {', '.join(CERTIFICATE_KINDS)}")
+        if "method" in data:
+            return Certificate.from_dict(data)
+        raise CertificateError(f"not a certificate: neither 'kind' nor 'method' is given (kinds: "
+                               f"{', '.join(CERTIFICATE_KINDS)})")
+    except CertificateError as exc:
+        raise CertificateError(f"{path}: {exc}") from None
