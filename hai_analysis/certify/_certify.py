@@ -104,17 +104,19 @@ def _tight(loop: LinearLoop, tau, tau_exact, segments, timer, t0) -> Certificate
                  sol.margins, t0, total)
 
 
-def certify_linear(loop: LinearLoop, method: str = "closed-form", tau: float | None = None, *,
+def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | None = None, *,
                    segments: int = TIGHT_GRID_SEGMENTS, timer: str = "elapsed") -> Certificate:
     """Certify a minimum inter-sample time for a linear ZOH loop.
 
     Parameters
     ----------
     loop : LinearLoop
-    method : {"closed-form", "tight"}
+    method : {"tight", "closed-form"}, optional
         ``"closed-form"``: emulation bound ``T(gamma, L)`` (PAPER-NOTES 3) with
         ``gamma`` from a strict bounded-real LMI; ``"tight"``: timer-dependent
         ``P(eta)`` (see :mod:`hai_analysis.certify._tight`), bisected on tau.
+        Default: :attr:`CertifySettings.linear_method` (``"tight"``), the one
+        default of the toolkit (the CLI uses it too).
     tau : float, optional
         Certify this value instead of searching for the largest one.
     segments, timer :
@@ -129,10 +131,14 @@ def certify_linear(loop: LinearLoop, method: str = "closed-form", tau: float | N
     Examples
     --------
     >>> loop = LinearLoop([[0, 1], [-2, 3]], [[0], [1]], [[1, -4]])
-    >>> cert = certify_linear(loop)
+    >>> cert = certify_linear(loop, "closed-form")
     >>> cert.status.name, round(cert.tau_star, 4)
     ('CERTIFIED', 0.1619)
     """
+    if method is None:
+        from ._problem import CertifySettings
+
+        method = CertifySettings().linear_method
     if not isinstance(loop, LinearLoop):
         raise ParameterError(f"loop must be a LinearLoop; got {type(loop).__name__}")
     if method not in METHODS:

@@ -261,8 +261,9 @@ def best_block(block: LinearBlock, tau: float, rates=DECAY_RATES, segments: int 
         sol = solve_block(block, tau, r * scale, segments)
         if sol.status is CertificateStatus.CERTIFIED and (best is None or sol.gain < best.gain):
             best = sol
-        elif best is None and sol.status is not CertificateStatus.CERTIFIED:
-            last = sol
+        elif sol.status is not CertificateStatus.CERTIFIED and (
+                last is None or last.status is not CertificateStatus.NOT_CERTIFIED):
+            last = sol       # report an infeasibility or failed margin rather than a solver accident
     return best if best is not None else last
 
 
