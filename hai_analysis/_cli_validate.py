@@ -6,12 +6,10 @@ Exit codes: 0 success, 2 bad input (a message names the problem and the fix).
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import click
 
-from ._cli_common import EXIT_NEGATIVE
 from ._cli_common import fail as _fail
 from ._errors import HaiError
 

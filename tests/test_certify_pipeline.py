@@ -132,3 +132,18 @@ def test_time_varying_flow_without_hooks_is_refused_with_the_reason():
     loop, problem = builtin_problem(spec, spec.config_type(), options={"hooks": False})
     out = certify(loop, problem, FAST)
     assert out.status is CertificateStatus.NOT_CERTIFIED and "depends on time" in out.reason
+
+
+STORED = __import__("pathlib").Path(__file__).resolve().parent.parent / "certificates"
+
+
+@pytest.mark.parametrize("path, certified", [("linear_hai/design.json", True), ("tabuada2007/tight.json", True),
+                                             ("tabuada2007/closed-form.json", True),
+                                             ("hover_trust/design.json", False)])
+def test_stored_certificates_of_the_new_models_reverify(path, certified):
+    from hai_analysis.certify import load_certificate
+
+    cert = load_certificate(STORED / path)
+    assert cert.certified is certified
+    report = verify_builtin(cert)
+    assert report.accepted, report.message()

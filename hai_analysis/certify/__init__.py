@@ -23,7 +23,11 @@ from ._tight import tight_feasible, tight_tau
 from ._verify import Check, VerificationReport, verify
 from ._sg_certificate import SmallGainCertificate
 from ._two_block import LinearBlock, UncertainInput, best_block, small_gain, solve_block
-from ._problem import BlockContext, BlockCoordinates, BlockData, CertificationProblem, CertifySettings
+from ._problem import BlockContext, BlockCoordinates, BlockData, CertificationProblem, CertifySettings, equilibrium_of
+from ._dense import dense_blocks, problem_blocks
+from ._lyapunov import BlockLyapunov, CertificateLyapunov
+from ._linear_extract import linear_loop_from, linear_loop_of
+from ._linearise import Reduction, linearise, manifold_defect
 from ._interval import deviation_norm_bound, enclose, jacobian_enclosure
 from ._pipeline import certify
 from ._verify_general import verify_certificate
@@ -38,5 +42,6 @@ __all__ = [
     "SmallGainCertificate", "LinearBlock", "UncertainInput", "best_block", "small_gain", "solve_block",
     "BlockContext", "BlockCoordinates", "BlockData", "CertificationProblem", "CertifySettings", "certify",
     "deviation_norm_bound", "enclose", "jacobian_enclosure", "verify_certificate",
-    "CERTIFICATE_KINDS", "load_certificate",
+    "CERTIFICATE_KINDS", "load_certificate", "equilibrium_of", "dense_blocks", "problem_blocks", "BlockLyapunov",
+    "CertificateLyapunov", "linear_loop_from", "linear_loop_of", "Reduction", "linearise", "manifold_defect",
 ]

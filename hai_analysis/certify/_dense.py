@@ -41,7 +41,7 @@ from ._interval import deviation_norm_bound, jacobian_enclosure
 from ._problem import BlockContext, BlockCoordinates, BlockData
 from ._two_block import LinearBlock, UncertainInput
 
-__all__ = ["dense_blocks", "block_indices", "JUMP_EXACT_TOL", "JUMP_CHECK_POINTS"]
+__all__ = ["dense_blocks", "block_indices", "problem_blocks", "JUMP_EXACT_TOL", "JUMP_CHECK_POINTS"]
 
 #: A jump is linear (reset/keep) when it matches ``J q`` to this, relative to ``max(1, |q|)``.
 JUMP_EXACT_TOL = 1e-12
@@ -154,3 +154,20 @@ def dense_blocks(ctx: BlockContext) -> BlockData:
               "method": "interval enclosure of the flow Jacobian over the box, row by row (mpmath, outward rounding)",
               "delta": deltas, "global": not deltas}
     return BlockData(plant, commander, coords, region, "dense")
+
+
+def problem_blocks(loop, problem, settings=None, radius: float | None = None):
+    """``(params, operating point, offsets, BlockData)`` of ``loop`` under ``problem``.
+
+    The construction the pipeline used (the problem's blocks hook, else :func:`dense_blocks`), redone
+    by the verifier and the validator from the problem alone.
+    """
+    from ..loop import offset_coordinates
+    from ._problem import CertifySettings, equilibrium_of
+
+    p = loop.param_values(problem.params)
+    op = equilibrium_of(loop, problem, p)
+    oc = offset_coordinates(loop, op)
+    r = problem.region_radius if radius is None else float(radius)
+    data = (problem.blocks or dense_blocks)(BlockContext(loop, oc, p, r, settings or CertifySettings()))
+    return p, op, oc, data

@@ -18,7 +18,7 @@ import numpy as np
 from .._errors import CertificateError
 from ._loop import LinearLoop
 
-__all__ = ["linear_loop_of", "EXTRACT_TOL"]
+__all__ = ["linear_loop_of", "linear_loop_from", "EXTRACT_TOL"]
 
 #: The extracted loop's flow matrix must match the block's to this (relative to max(1, |F|)).
 EXTRACT_TOL = 1e-10
@@ -60,3 +60,24 @@ def linear_loop_of(loop, op, params, plant_block) -> LinearLoop:
         raise CertificateError(f"{loop.name}: the plant block is not x' = A x + B K (C x + e) with the block "
                                "Jacobians (the status interface must be a ZOH of Ya and the controller static)")
     return lin
+
+
+def linear_loop_from(loop, problem=None) -> LinearLoop:
+    """The :class:`LinearLoop` of a one-sampler linear loop under ``problem`` (its set and parameters).
+
+    Raises
+    ------
+    CertificateError
+        As :func:`linear_loop_of`, or if the loop is nonlinear on the region.
+    """
+    from ..loop import offset_coordinates
+    from ._dense import dense_blocks
+    from ._problem import BlockContext, CertificationProblem, CertifySettings, equilibrium_of
+
+    problem = problem or CertificationProblem()
+    p = loop.param_values(problem.params)
+    op = equilibrium_of(loop, problem, p)
+    data = dense_blocks(BlockContext(loop, offset_coordinates(loop, op), p, problem.region_radius, CertifySettings()))
+    if data.plant.uncertain:
+        raise CertificateError(f"{loop.name} is nonlinear on the region; it has no linear loop")
+    return linear_loop_of(loop, op, p, data.plant)

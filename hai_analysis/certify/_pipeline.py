@@ -32,23 +32,13 @@ import numpy as np
 from .._errors import CertificateError, ModelDefinitionError, ParameterError
 from ._dense import block_indices, dense_blocks
 from ._linear_extract import linear_loop_of
-from ._problem import BlockContext, CertificationProblem, CertifySettings
+from ._problem import BlockContext, CertificationProblem, CertifySettings, equilibrium_of
 from ._sg_certificate import SmallGainCertificate
 from ._status import solver_record
 from ._status import CertificateStatus
 from ._two_block import best_block, small_gain, trigger_form
 
 __all__ = ["certify", "equilibrium_of", "sublevel", "decay_rate"]
-
-
-def equilibrium_of(loop, problem: CertificationProblem, params: np.ndarray):
-    """The problem's operating point, or an equilibrium found from its guess (or zero)."""
-    from ..loop import find_operating_point
-
-    if problem.operating_point is not None:
-        return problem.operating_point
-    guess = np.zeros(loop.n_z) if problem.guess is None else np.asarray(problem.guess, dtype=float)
-    return find_operating_point(loop, guess, params=params, label=problem.label or "equilibrium found by Newton's method")
 
 
 def sublevel(region: dict, rho: float) -> float:

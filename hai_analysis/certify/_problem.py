@@ -25,7 +25,8 @@ import numpy as np
 
 from .._errors import ParameterError
 
-__all__ = ["CertifySettings", "CertificationProblem", "BlockContext", "BlockData", "BlockCoordinates", "MODES"]
+__all__ = ["CertifySettings", "CertificationProblem", "BlockContext", "BlockData", "BlockCoordinates", "MODES",
+           "equilibrium_of"]
 
 #: Modes: ``design`` searches ``V_i`` and derives the trigger rules; ``check`` keeps the model's own.
 MODES = ("design", "check")
@@ -217,3 +218,13 @@ class CertificationProblem:
         for k, v in dict(self.taus or {}).items():
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ParameterError(f"requested tau of sampler {k!r} must be a positive finite number; got {v!r}")
+
+
+def equilibrium_of(loop, problem: CertificationProblem, params: np.ndarray):
+    """The problem's operating point, or an equilibrium found from its guess (or zero)."""
+    from ..loop import find_operating_point
+
+    if problem.operating_point is not None:
+        return problem.operating_point
+    guess = np.zeros(loop.n_z) if problem.guess is None else np.asarray(problem.guess, dtype=float)
+    return find_operating_point(loop, guess, params=params, label=problem.label or "equilibrium found by Newton's method")

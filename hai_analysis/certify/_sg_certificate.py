@@ -23,7 +23,7 @@ import numpy as np
 
 from .._errors import CertificateError
 from ._json_file import check_keys, load_json, save_json
-from ._status import CertificateStatus, Margin, solver_record
+from ._status import CertificateStatus, Margin
 
 __all__ = ["SmallGainCertificate", "SG_FORMAT_VERSION", "SG_KIND", "SG_REQUIRED_KEYS"]
 

@@ -30,10 +30,9 @@ import casadi as ca
 import numpy as np
 
 from ._lyapunov import CertificateLyapunov
-from ._pipeline import certify, decay_rate, equilibrium_of, sublevel
-from ._problem import BlockContext, CertificationProblem, CertifySettings
+from ._pipeline import certify, decay_rate, sublevel
+from ._problem import CertificationProblem, CertifySettings
 from ._rational import exact_positive_definite
-from ._status import CertificateStatus
 from ._two_block import LinearBlock, UncertainInput, block_margins, lmi_flow_matrix, trigger_form
 from ._verify import Check, VerificationReport
 
@@ -140,7 +139,7 @@ def _falsify(cert, lyap, oc, p, data, settings, rng) -> Check:
     n_q = len(oc.names)
     q, t = ca.SX.sym("q", n_q), ca.SX.sym("t")
     sel = {k: list(getattr(lyap, k).coords.q_index) for k in ("plant", "commander")}
-    region, level = cert.region, float(cert.region["sublevel"])
+    level = float(cert.region["sublevel"])
     worst, starts = (-np.inf, None), []
     for name, other in (("plant", "commander"), ("commander", "plant")):
         rec, bl = cert.blocks[name], getattr(lyap, name)
@@ -255,16 +254,12 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
                              f"recomputed: {again.status.value}: {again.reason}" if same else
                              f"recomputed outcome differs: {again.status.value}: {again.reason}", cert.witness))
         return VerificationReport(tuple(checks))
-    from ..loop import offset_coordinates
-    from ._dense import dense_blocks
+    from ._dense import problem_blocks
 
-    p = loop.param_values(problem.params)
-    op = equilibrium_of(loop, problem, p)
-    oc = offset_coordinates(loop, op)
     radius = float(cert.region["radius"])
     checks.append(_check("region radius as stated by the problem", radius == float(problem.region_radius),
                          f"stored radius {radius:g}, problem radius {problem.region_radius:g}"))
-    data = (problem.blocks or dense_blocks)(BlockContext(loop, oc, p, radius, settings))
+    p, _op, oc, data = problem_blocks(loop, problem, settings, radius)
     for name, block in (("plant", data.plant), ("commander", data.commander)):
         checks += _block_checks(name, cert.blocks[name], block, data.coordinates[name])
     sg, bp, bc = cert.small_gain, cert.blocks["plant"], cert.blocks["commander"]
@@ -294,9 +289,7 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
 
 def _verify_linear(cert, loop, problem) -> VerificationReport:
     """A one-sampler certificate: the model's fingerprint, its extracted linear loop, the linear verifier."""
-    from ..loop import offset_coordinates
-    from ._dense import dense_blocks
-    from ._linear_extract import linear_loop_of
+    from ._linear_extract import linear_loop_from
     from ._verify import verify
 
     if hasattr(loop, "A"):                      # a LinearLoop given as matrices
@@ -309,8 +302,4 @@ def _verify_linear(cert, loop, problem) -> VerificationReport:
                      else "the certificate is not for this model (fingerprint differs or is missing)")]
     if not checks[0].passed:
         return VerificationReport(tuple(checks))
-    p = loop.param_values(problem.params)
-    op = equilibrium_of(loop, problem, p)
-    data = dense_blocks(BlockContext(loop, offset_coordinates(loop, op), p, problem.region_radius, CertifySettings()))
-    lin = linear_loop_of(loop, op, p, data.plant)
-    return VerificationReport(tuple(checks) + verify(cert, lin).checks)
+    return VerificationReport(tuple(checks) + verify(cert, linear_loop_from(loop, problem)).checks)

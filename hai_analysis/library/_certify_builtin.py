@@ -103,8 +103,7 @@ def verify_builtin(cert, *, seed: int = 0):
 
     A record that does not rebuild a model is a rejection with its reason, not an exception.
     """
-    from ..certify import verify_certificate
-    from ..certify._verify import Check, VerificationReport
+    from ..certify import Check, VerificationReport, verify_certificate
 
     record = getattr(cert, "model", None) or {}
     try:

@@ -11,7 +11,6 @@ search, front, margins).
 from __future__ import annotations
 
 from ..certify import CertifySettings, SmallGainCertificate, certify
-from ..certify._problem import CertificationProblem  # noqa: F401 - documented type
 from ._search_rescue_params import SearchRescueConfig
 from ._search_rescue_problem import REGION_RADIUS, search_and_rescue_problem
 

@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .._errors import ParameterError
-from ..certify._linearise import Reduction
+from ..certify import Reduction
 from ..loop import ClosedLoop, OperatingPoint
 from ._search_rescue_params import SearchRescueConfig
 

@@ -36,8 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .._errors import ModelDefinitionError, ParameterError
-from ..certify import BlockCoordinates, BlockData, CertificationProblem, LinearBlock, UncertainInput
-from ..certify._linearise import linearise
+from ..certify import BlockCoordinates, BlockData, CertificationProblem, LinearBlock, UncertainInput, linearise
 from ._search_rescue import search_and_rescue
 from ._search_rescue_equilibrium import commander_equilibrium
 from ._search_rescue_manifold import (MANIFOLDS, cohesion_hessian_bound, formation_min_distance, manifold, reduction,

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ..certify._status import CertificateStatus
-from ..certify._verify import Check, VerificationReport
+from ..certify import Check, CertificateStatus, VerificationReport
 from ._certify_builtin import verify_builtin
 
 __all__ = ["verify_search_and_rescue", "broken_copy"]

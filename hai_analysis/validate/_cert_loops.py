@@ -18,11 +18,7 @@ import numpy as np
 
 from .._errors import CertificateError, ParameterError
 from ..blocks import TriggerRule
-from ..certify import BlockContext, CertifySettings
-from ..certify._dense import dense_blocks
-from ..certify._lyapunov import CertificateLyapunov
-from ..certify._pipeline import equilibrium_of
-from ..loop import offset_coordinates
+from ..certify import CertificateLyapunov, CertifySettings, problem_blocks
 
 __all__ = ["CertificateContext", "context_for", "certificate_triggers"]
 
@@ -153,11 +149,8 @@ def context_for(cert, loop=None, problem=None) -> CertificateContext:
     problem = problem or CertificationProblem()
     if loop.fingerprint(problem.params) != cert.fingerprint:
         raise ParameterError("the certificate's fingerprint does not match the model; verify it first")
-    p = loop.param_values(problem.params)
-    op = equilibrium_of(loop, problem, p)
-    oc = offset_coordinates(loop, op)
     settings = CertifySettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in cert.settings.items()})
-    data = (problem.blocks or dense_blocks)(BlockContext(loop, oc, p, float(cert.region["radius"]), settings))
+    p, op, oc, data = problem_blocks(loop, problem, settings, float(cert.region["radius"]))
     lyap = CertificateLyapunov.from_certificate(cert, oc)
     # check mode certifies the model's own trigger rules; design mode the certificate's
     trig = loop if cert.mode == "check" else loop.with_triggers(*certificate_triggers(cert, loop, oc, op))

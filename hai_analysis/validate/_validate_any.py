@@ -32,17 +32,9 @@ def validate_any(cert, linear_loop=None, *, runs: int = 1000, seed: int = 0, hor
     if linear_loop is None:
         if not cert.model:
             raise ParameterError("a certificate of a loop file needs the loop file to be validated")
-        from ..certify import BlockContext, CertifySettings
-        from ..certify._dense import dense_blocks
-        from ..certify._linear_extract import linear_loop_of
-        from ..certify._pipeline import equilibrium_of
+        from ..certify import linear_loop_from
         from ..library import rebuild
-        from ..loop import offset_coordinates
 
         _spec, loop, problem = rebuild(cert.model)
-        p = loop.param_values(problem.params)
-        op = equilibrium_of(loop, problem, p)
-        data = dense_blocks(BlockContext(loop, offset_coordinates(loop, op), p, problem.region_radius,
-                                         CertifySettings()))
-        linear_loop = linear_loop_of(loop, op, p, data.plant)
+        linear_loop = linear_loop_from(loop, problem)
     return validate_linear_certificate(cert, linear_loop, runs=runs, seed=seed)
