@@ -147,3 +147,14 @@ def test_stored_certificates_of_the_new_models_reverify(path, certified):
     assert cert.certified is certified
     report = verify_builtin(cert)
     assert report.accepted, report.message()
+
+
+def test_linear_hai_swept_through_the_python_api(tmp_path):
+    """Sweeps read the tau parameters from the sampler record: h_status, h_intervention."""
+    from hai_analysis.validate import SweepSpec, run_sweep
+
+    spec = SweepSpec.from_dict({"model": {"name": "linear_hai"},
+                                "sweep": {"missions": ["cold_start"], "tau": [0.2, 0.6], "horizon": 30.0}})
+    table = run_sweep(spec, tmp_path, scheduler="synchronous").table
+    assert list(table["tau_plant"]) == [0.2, 0.6] and list(table["tau_commander"]) == [0.2, 0.6]
+    assert table["converged"].all() and (table["plant_samples"] > 0).all()

@@ -102,3 +102,11 @@ def test_boundary_and_sweep(runner, tmp_path):
 def test_bad_input_names_the_problem(runner, args, message):
     res = runner.invoke(main, args)
     assert res.exit_code == 2 and message in res.output, res.output
+
+
+def test_tau_bounds_of_a_two_sampler_model_with_other_tau_names(runner):
+    res = runner.invoke(main, ["tau-bounds", "linear_hai", "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert data["status"] == "certified" and data["taus"]["plant"] == data["taus"]["commander"] > 1.0
+    assert data["front"] and all(tc >= data["taus"]["commander"] for _tp, tc in data["front"])
