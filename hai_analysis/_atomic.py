@@ -1,11 +1,13 @@
-"""Atomic file writes: a reader never sees a partial file."""
+"""Atomic writes: a reader never sees a partial file, and a run's output folder is written all or nothing."""
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Any, Callable
+from typing import IO, Any, Callable, Iterator
 
 __all__ = ["atomic_write"]
 
@@ -45,3 +47,171 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None],
             os.unlink(tmp)
         raise
     return path
+
+
+# --- all-or-nothing output folders -------------------------------------------------------------
+
+__all__ += ["check_out_folder", "check_out_file", "staged_folder"]
+
+#: Permissions of a published output folder (``mkdtemp`` creates it owner-only).
+FOLDER_MODE = 0o755
+
+
+def _existing_ancestor(path: Path) -> Path:
+    for p in (path, *path.parents):
+        if os.path.lexists(p):
+            return p
+    return Path(path.anchor or ".")          # pragma: no cover - the root always exists
+
+
+def _refuse(problem: str, fix: str):
+    from ._errors import ParameterError
+
+    return ParameterError(f"{problem}; nothing was written. Fix: {fix}")
+
+
+def _check_parent(path: Path, option: str) -> None:
+    base = _existing_ancestor(path.parent)
+    if not base.is_dir():
+        raise _refuse(f"{option} {path} cannot be created: {base} is a file, not a folder",
+                      f"give an {option} whose parent folders are folders (or can be created)")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise _refuse(f"{option} {path} cannot be created: the folder {base} is not writable",
+                      f"choose another {option} or make {base} writable")
+
+
+def check_out_folder(out: str | os.PathLike[str], names=(), option: str = "--out") -> None:
+    """Refuse, before any work, an output folder that cannot receive a run's outputs.
+
+    Parameters
+    ----------
+    out : path
+        The output folder (it may not exist yet).
+    names : iterable of str
+        Files the run will write into ``out``: none of them may be an existing folder.
+    option : str
+        Name of the option given (used in the messages).
+
+    Raises
+    ------
+    ParameterError
+        ``out`` is a file or lies under a file, its nearest existing folder is not writable, or one of
+        ``names`` is a folder in ``out``.
+    """
+    out = Path(os.path.abspath(out))
+    if os.path.lexists(out) and not out.is_dir():
+        raise _refuse(f"{option} {out} is a file, not a folder", f"give a folder as {option}")
+    _check_parent(out, option)
+    if out.is_dir():
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise _refuse(f"{option} {out} is not writable", f"choose another {option} or make it writable")
+        for name in names:
+            if (out / name).is_dir():
+                raise _refuse(f"{out / name} is a folder, where this run writes a file",
+                              f"move it away or choose another {option}")
+
+
+def check_out_file(path: str | os.PathLike[str], *, force: bool, option: str = "--out") -> None:
+    """Refuse, before any work, an output file that exists (unless ``force``) or cannot be written.
+
+    Parameters
+    ----------
+    path : path
+        The file to be written.
+    force : bool
+        Allow replacing an existing file.
+    option : str
+        Name of the option given (used in the messages).
+
+    Raises
+    ------
+    ParameterError
+    """
+    path = Path(os.path.abspath(path))
+    if path.is_dir():
+        raise _refuse(f"{option} {path} is a folder", f"give a file name as {option}")
+    if os.path.lexists(path) and not force:
+        raise _refuse(f"{option} {path} exists", f"pass --force to replace it, or choose another {option}")
+    _check_parent(path, option)
+
+
+def _publish(stage: Path, out: Path) -> None:
+    """Move every entry of ``stage`` into ``out``: all of them, or (on any failure) none."""
+    if not os.path.lexists(out):
+        os.chmod(stage, FOLDER_MODE)
+        os.rename(stage, out)
+        return
+    names = sorted(os.listdir(stage))
+    for name in names:
+        if (out / name).is_dir() and not (stage / name).is_dir():
+            raise _refuse(f"{out / name} is a folder, where this run writes a file",
+                          "move it away or choose another --out")
+    backup = Path(tempfile.mkdtemp(prefix=".old.", dir=out))
+    old, new = [], []
+    try:
+        for name in names:
+            if os.path.lexists(out / name):
+                os.replace(out / name, backup / name)
+                old.append(name)
+            os.replace(stage / name, out / name)
+            new.append(name)
+    except BaseException:
+        for name in reversed(new):
+            os.replace(out / name, stage / name)
+        for name in reversed(old):
+            os.replace(backup / name, out / name)
+        raise
+    finally:
+        shutil.rmtree(backup, ignore_errors=True)
+    shutil.rmtree(stage, ignore_errors=True)
+
+
+@contextmanager
+def staged_folder(out: str | os.PathLike[str], names=(), option: str = "--out") -> Iterator[Path]:
+    """Write a run's outputs into a temporary folder beside ``out``, then move them into ``out`` together.
+
+    On success every file written into the yielded folder replaces its namesake in ``out`` (other files
+    in ``out`` stay); on any failure nothing in ``out`` changes, the temporary folder is removed and an
+    :class:`OSError` becomes a :class:`~hai_analysis._errors.ParameterError` naming the folder and the fix.
+
+    Parameters
+    ----------
+    out : path
+        The output folder (created with its parents if missing).
+    names : iterable of str
+        Files known in advance (checked by :func:`check_out_folder` first).
+    option : str
+        Name of the option given (used in the messages).
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary folder to write into.
+
+    Examples
+    --------
+    >>> with staged_folder("out/run") as tmp:                        # doctest: +SKIP
+    ...     (tmp / "summary.json").write_text("{}")
+    """
+    out = Path(os.path.abspath(out))
+    check_out_folder(out, names, option)
+    made = [p for p in (out.parent, *out.parent.parents) if not os.path.lexists(p)]
+    stage = None
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+        yield stage
+        _publish(stage, out)
+    except BaseException as exc:
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
+        for p in made:
+            try:
+                p.rmdir()
+            except OSError:
+                pass
+        if isinstance(exc, OSError):
+            raise _refuse(f"cannot write the outputs into {out} ({exc.strerror or exc}"
+                          f"{': ' + str(exc.filename) if exc.filename else ''})",
+                          f"choose another {option} or make it writable") from exc
+        raise

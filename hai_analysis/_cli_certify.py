@@ -116,15 +116,19 @@ def register(main: click.Group) -> None:
     @click.option("--tau-p", type=float, default=None, help="Requested tau of the plant sampler [s].")
     @click.option("--tau-c", type=float, default=None, help="Requested tau of the commander sampler [s].")
     @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-                  help="Write the certificate (JSON) here.")
+                  help="Write the certificate (JSON) here; an existing file only with --force.")
+    @click.option("--force", is_flag=True, help="Replace an existing --out file.")
     @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON.")
     def certify(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau, tau_p, tau_c, out,
-                as_json):
+                force, as_json):
         """Certify MODEL: tau bounds with a checkable certificate, or 'not certified' and why."""
+        from ._atomic import check_out_file
         from .certify import CertifySettings, certify_linear
         from .certify import certify as run
 
         try:
+            if out is not None:
+                check_out_file(out, force=force)         # before any work
             if region_radius is not None and not region_radius > 0:
                 raise click.UsageError(f"--region-radius must be positive; got {region_radius}")
             if _is_file_model(model):
@@ -188,7 +192,8 @@ def register(main: click.Group) -> None:
     @main.command()
     @click.argument("cert", type=click.Path(exists=True, dir_okay=False, path_type=Path))
     @click.argument("model", required=False)
-    @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the falsification search.")
+    @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+                  help="Seed of the falsification search (an integer >= 0).")
     @click.option("--json", "as_json", is_flag=True, help="Print the checks as JSON.")
     def verify(cert, model, seed, as_json):
         """Recheck the certificate CERT without the SDP solver.
@@ -229,7 +234,8 @@ def _validate_command() -> click.Command:
     @click.argument("cert", type=click.Path(exists=True, dir_okay=False, path_type=Path))
     @click.argument("model", required=False)
     @click.option("--runs", type=click.IntRange(1, 10 ** 6), default=1000, show_default=True, help="Number of arcs.")
-    @click.option("--seed", type=int, default=0, show_default=True, help="Seed of initial states and periods.")
+    @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+                  help="Seed of initial states and periods (an integer >= 0).")
     @click.option("--horizon", type=float, default=8.0, show_default=True, help="Simulated time per arc [s].")
     @click.option("--falsify", "budget", type=click.IntRange(0, 10 ** 5), default=40, show_default=True,
                   help="Simulations spent by the falsification search (0: none).")

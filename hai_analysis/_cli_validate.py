@@ -1,19 +1,39 @@
 """Command line, validation part: ``sweep`` and ``boundary`` (``validate`` lives with the certificate commands).
 
-Exit codes: 0 success, 2 bad input (a message names the problem and the fix).
+Exit codes: 0 success, 2 bad input (a message names the problem and the fix; nothing is written).
 """
 
 from __future__ import annotations
 
 import json
+import math
+import warnings
 from pathlib import Path
 
 import click
 
+from ._atomic import check_out_folder, staged_folder
 from ._cli_common import fail as _fail
 from ._errors import HaiError
+from ._input import MAX_HORIZON
+
+#: Finest bisection resolution of ``boundary`` [s] (a float bisection cannot go below its spacing).
+MIN_TOL = 1e-6
 
 
+def _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau) -> None:
+    if not 0 < horizon <= MAX_HORIZON:
+        raise click.UsageError(f"--horizon must be in (0, {MAX_HORIZON:g}] s (the cap bounds the work of one run); "
+                               f"got {horizon:g}. Fix: give e.g. --horizon 40")
+    if not 0 < tau_lo < tau_hi <= horizon:
+        raise click.UsageError(f"need 0 < --tau-lo < --tau-hi <= --horizon; got {tau_lo:g}, {tau_hi:g}, "
+                               f"{horizon:g}. Fix: give a search interval inside the simulated time")
+    if not MIN_TOL <= tol <= tau_hi - tau_lo:
+        raise click.UsageError(f"--tol must be in [{MIN_TOL:g}, --tau-hi - --tau-lo] s; got {tol:g}. Fix: give "
+                               "e.g. --tol 0.05")
+    if certified_tau is not None and not 0 < certified_tau < math.inf:
+        raise click.UsageError(f"--certified-tau must be positive and finite; got {certified_tau:g}. Fix: give the "
+                               "tau* of a certificate (hai-analysis certify)")
 
 
 def register(main: click.Group) -> None:
@@ -32,12 +52,21 @@ def register(main: click.Group) -> None:
 
         SPEC names any built-in model in [model] name (docs/sweeps.md)."""
         from .validate import SweepSpec, run_sweep
+        from .validate._sweep import PartFileWarning
 
         try:
             parsed = SweepSpec.from_toml(spec)
-            result = run_sweep(parsed, out_dir, scheduler=scheduler, progress=not no_progress)
+            check_out_folder(out_dir, ("runs.parquet", "spec.json"))
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", PartFileWarning)
+                result = run_sweep(parsed, out_dir, scheduler=scheduler, progress=not no_progress)
         except (HaiError, ValueError, OSError) as exc:
             _fail(exc)
+        for w in caught:                 # the discarded part files as a line of their own; others as usual
+            if issubclass(w.category, PartFileWarning):
+                click.echo(f"warning: {w.message}", err=True)
+            else:
+                warnings.showwarning(w.message, w.category, w.filename, w.lineno)
         summary = result.summary()
         if as_json:
             click.echo(summary.to_json(orient="records", indent=1))
@@ -68,30 +97,35 @@ def register(main: click.Group) -> None:
         from .library import MODELS, parse_overrides, resolve_model
         from .validate import empirical_boundary, model_convergence
 
+        files = ("boundary.csv", "boundary.png")
         try:
-            if not 0 < tau_lo < tau_hi:
-                raise click.UsageError(f"need 0 < --tau-lo < --tau-hi; got {tau_lo}, {tau_hi}")
-            if certified_tau is not None and not certified_tau > 0:
-                raise click.UsageError(f"--certified-tau must be positive; got {certified_tau}")
+            _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau)
+            check_out_folder(out_dir, files)
             model = model if model is not None else next(iter(MODELS))
             spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
             chosen = list(missions) or list(spec.missions)
             unknown = [m for m in chosen if m not in spec.missions]
             if unknown:
-                raise click.UsageError(f"unknown mission(s) {unknown}; {model} has {', '.join(spec.missions)}")
+                raise click.UsageError(f"unknown mission(s) {unknown}; {model} has {', '.join(spec.missions)} "
+                                       "(names exactly as listed)")
+            if len(set(chosen)) != len(chosen):
+                raise click.UsageError(f"a mission is given twice in {chosen}; give each --mission once")
             res = empirical_boundary(loop, chosen, sampler=sampler, params=params, tau_lo=tau_lo, tau_hi=tau_hi,
                                      tol=tol, horizon=horizon, certified_tau=certified_tau,
                                      initial_state=spec.initial_state, criterion=model_convergence(spec, loop, params))
         except (HaiError, ValueError) as exc:
             _fail(exc)
-        out_dir.mkdir(parents=True, exist_ok=True)
         table = res.to_pandas()
-        atomic_write(out_dir / "boundary.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
         import matplotlib
 
         matplotlib.use("Agg", force=False)
         fig = res.plot()["axes"].figure
-        atomic_write(out_dir / "boundary.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
+        try:
+            with staged_folder(out_dir, files) as stage:
+                atomic_write(stage / files[0], lambda fh: table.to_csv(fh, index=False), binary=False)
+                atomic_write(stage / files[1], lambda fh: fig.savefig(fh, format="png", dpi=120))
+        except HaiError as exc:
+            _fail(exc)
         data = {"model": model, "sampler": sampler, "tau_parameters": list(res.tau_params), "missions": chosen,
                 "metric": res.metric, "threshold": res.threshold,
                 "tau": res.tau, "bracket": list(res.bracket), "monotone": res.monotone, "status": res.status,

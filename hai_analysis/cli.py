@@ -4,7 +4,8 @@ Models are named data: a built-in model name plus ``--set NAME=VALUE``
 overrides; the CLI never imports or evaluates code a user names.  Every
 command takes ``--json`` for a machine-readable summary on standard
 output.  Exit codes: 0 success, 1 a run that ended early (see its
-termination cause), 2 bad input (with a message naming the problem).
+termination cause), 2 bad input (with a message naming the problem and
+the fix; nothing is written).  Outputs are written all or nothing.
 """
 
 from __future__ import annotations
@@ -17,10 +18,12 @@ import click
 import numpy as np
 
 from . import __version__
+from ._atomic import check_out_folder, staged_folder
 from ._cli_common import EXIT_NEGATIVE
 from ._cli_common import emit as _emit
 from ._cli_common import fail as _fail
 from ._errors import HaiError
+from ._input import MAX_HORIZON
 
 
 
@@ -72,8 +75,9 @@ def models(as_json) -> None:
 @click.option("--tau", type=float, default=None, help="Set every sampler's minimum inter-sample time to TAU [s].")
 @click.option("--tau-p", type=float, default=None, help="Minimum inter-sample time of the plant sampler [s].")
 @click.option("--tau-c", type=float, default=None, help="Minimum inter-sample time of the commander sampler [s].")
-@click.option("--k-p", "k_p", type=float, default=None, help="Agent controller gain [1/s].")
-@click.option("--horizon", type=float, default=40.0, show_default=True, help="Simulated time [s].")
+@click.option("--k-p", "k_p", type=float, default=None, help="Agent controller gain [1/s], positive.")
+@click.option("--horizon", type=float, default=40.0, show_default=True,
+              help=f"Simulated time [s], at most {MAX_HORIZON:g}; every tau at most the horizon.")
 @click.option("--jump-order", type=click.Choice(["plant-first", "commander-first"]), default="plant-first",
               show_default=True, help="Order of the two successive jumps when both samplers are due.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/simulate"),
@@ -81,7 +85,10 @@ def models(as_json) -> None:
 @click.option("--no-figures", is_flag=True, help="Do not write figures.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_order, out_dir, no_figures, as_json):
-    """Simulate one mission of a built-in model and write the hybrid arc, a summary and figures."""
+    """Simulate one mission of a built-in model and write the hybrid arc, a summary and figures.
+
+    The outputs are written together into a temporary folder beside --out and then moved into it, so a
+    failure leaves the old outputs of --out as they were."""
     from .library import parse_overrides, resolve_model
     from .reporting._run_summary import atomic_write_text, run_figures, run_summary
     from .simulate import simulate as run
@@ -89,8 +96,13 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
     try:
         if tau is not None and (tau_p is not None or tau_c is not None):
             raise click.UsageError("give either --tau or --tau-p/--tau-c, not both")
-        if not (horizon > 0 and np.isfinite(horizon)):
-            raise click.UsageError(f"--horizon must be a positive finite number; got {horizon}")
+        if not 0 < horizon <= MAX_HORIZON:                    # also refuses NaN
+            raise click.UsageError(f"--horizon must be in (0, {MAX_HORIZON:g}] s (the cap bounds the work of one "
+                                   f"run); got {horizon:g}. Fix: give e.g. --horizon 40")
+        if k_p is not None and not 0 < k_p < np.inf:
+            raise click.UsageError(f"--k-p must be a positive finite gain [1/s] (a gain <= 0 drives the agents away); "
+                                   f"got {k_p:g}. Fix: give e.g. --k-p 4 (the paper uses 4 and 40)")
+        check_out_folder(out_dir, ("arc.npz", "summary.json"))
         spec, config, loop, params = resolve_model(model, parse_overrides(overrides))
         requested = {name: tau for name in loop.samplers.names} if tau is not None else {"plant": tau_p,
                                                                                           "commander": tau_c}
@@ -103,9 +115,14 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
                 raise click.UsageError(f"{model} has no parameter k_p; use --set NAME=VALUE with one of "
                                        f"{', '.join(loop.params.names)}")
             params["k_p"] = k_p
+        if "k_p" in params and not 0 < params["k_p"] < np.inf:
+            raise click.UsageError(f"k_p must be a positive finite gain [1/s]; got {params['k_p']:g}. Fix: give e.g. "
+                                   "--set k_p=4 (the paper uses 4 and 40)")
         for name in loop.samplers.tau_names:
-            if name in params and not params[name] > 0:
-                raise click.UsageError(f"{name} must be positive; got {params[name]}")
+            if name in params and not 0 < params[name] <= horizon:
+                raise click.UsageError(f"{name} must be positive and at most the horizon ({horizon:g} s); got "
+                                       f"{params[name]:g}. Fix: give 0 < {name} <= --horizon (or a longer "
+                                       f"--horizon, at most {MAX_HORIZON:g} s)")
         mission = mission or spec.missions[0]
         if mission not in spec.missions:
             raise click.UsageError(f"unknown mission {mission!r}; {model} has missions {', '.join(spec.missions)}")
@@ -121,16 +138,16 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
                                                                  **{k: v for k, v in parse_overrides(overrides).items()}},
                           extras=spec.summary_extras)
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
+        with staged_folder(out_dir, ("arc.npz", "summary.json")) as stage:
+            traj.save(stage / "arc.npz")
+            files = ["arc.npz", "summary.json"]
+            if not no_figures:
+                files += [f.name for f in run_figures(loop, traj, stage, model=model,
+                                                      survivors=getattr(config, "survivors", None))]
+            summary["files"] = [str(out_dir / f) for f in files]
+            atomic_write_text(stage / "summary.json", json.dumps(summary, indent=2, default=float))
+    except HaiError as exc:
         _fail(exc)
-    traj.save(out_dir / "arc.npz")
-    files = ["arc.npz", "summary.json"]
-    if not no_figures:
-        files += [f.name for f in run_figures(loop, traj, out_dir, model=model,
-                                              survivors=getattr(config, "survivors", None))]
-    summary["files"] = [str(out_dir / f) for f in files]
-    atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2, default=float))
     counts = ", ".join(f"{k}: {v['count']}" for k, v in summary["samplers"].items())
     text = (f"{model} mission {mission}: {traj.termination.name} at t = {traj.t[-1]:g} s\n"
             f"samples {counts} (periodic at min tau: {summary['periodic_samples_at_min_tau']})\n"
@@ -150,7 +167,8 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
 @_model_options
 @click.option("--samples", type=click.IntRange(1, 100000), default=64, show_default=True,
               help="Random sample states around the missions' initial states.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the sample generator.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the sample generator (an integer >= 0).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 def check_assumptions_cmd(model, overrides, samples, seed, as_json):
     """Report the paper's Assumptions 1-7, each as holds / fails with evidence and a witness."""
@@ -172,16 +190,26 @@ def check_assumptions_cmd(model, overrides, samples, seed, as_json):
               show_default=True, help="Folder for the figures and report.json.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 def paper(out_dir, as_json):
-    """Reproduce the paper's example: figures 2-7 and its reported numbers side by side."""
+    """Reproduce the paper's example: figures 2-7 and its reported numbers side by side.
+
+    Takes about 6 s (measured on 2 cores); the outputs are written together (all or nothing) into --out."""
     from .reporting import make_figures, paper_report, run_paper_missions
     from .reporting._run_summary import atomic_write_text
 
+    try:
+        check_out_folder(out_dir, ("report.json",))
+    except HaiError as exc:
+        _fail(exc)
     runs = run_paper_missions()
     report = paper_report(runs)
-    figures = make_figures(runs, out_dir)
     data = report.to_dict()
-    data["figures"] = [str(f) for f in figures]
-    atomic_write_text(Path(out_dir) / "report.json", json.dumps(data, indent=2, default=float))
+    try:
+        with staged_folder(out_dir, ("report.json",)) as stage:
+            figures = make_figures(runs, stage)
+            data["figures"] = [str(Path(out_dir) / f.name) for f in figures]
+            atomic_write_text(stage / "report.json", json.dumps(data, indent=2, default=float))
+    except HaiError as exc:
+        _fail(exc)
     _emit(data, as_json, f"{report}\nwrote {len(figures)} figures and report.json to {out_dir}")
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from .. import _input
 from .._atomic import atomic_write
 from .._errors import CertificateError
 
@@ -19,14 +20,33 @@ def save_json(data: dict, path: str | Path) -> Path:
     return atomic_write(path, lambda fh: fh.write(text), binary=False)
 
 
+#: What a certificate file is, as named in the messages of :func:`load_json`.
+CERTIFICATE_FILE = "a certificate (a JSON object written by `hai-analysis certify --out`)"
+_LOOP_KEYS = {"A", "B", "K"}
+
+
 def load_json(path: str | Path) -> dict:
-    """Read a JSON object from ``path``; any failure is a :class:`CertificateError` naming the file."""
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CertificateError(f"{path}: cannot read a JSON certificate ({exc})") from None
-    if not isinstance(data, dict):
-        raise CertificateError(f"{path}: a certificate must be a JSON object")
+    """Read a certificate's JSON object from ``path`` through the input layer (:mod:`hai_analysis._input`).
+
+    Parameters
+    ----------
+    path : path
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    CertificateError
+        Naming the file and the fix: unreadable, too large, not JSON, nested too deep, a duplicate key, not a
+        JSON object, or a loop file given in place of a certificate.
+    """
+    data = _input.load_json(path, expected=CERTIFICATE_FILE, error=CertificateError)
+    if _LOOP_KEYS <= set(data) and "kind" not in data and "method" not in data:
+        raise _input.input_error(path, "this is a loop file (keys A, B, K), not a certificate",
+                                 "give the certificate first and the loop file second, as MODEL",
+                                 error=CertificateError, expected=CERTIFICATE_FILE)
     return data
 
 
@@ -39,7 +59,9 @@ def check_keys(data: dict, required, version: str, optional=()) -> None:
                                f"{version!r}); re-create the certificate with this version of hai_analysis")
     missing = [k for k in required if k not in data]
     if missing:
-        raise CertificateError(f"certificate lacks required key(s) {missing}")
+        raise CertificateError(f"certificate lacks required key(s) {missing}. Fix: give a complete certificate "
+                               "file as written by `hai-analysis certify --out` (and the right kind for the model)")
     unknown = set(data) - set(required) - set(optional)
     if unknown:
-        raise CertificateError(f"unknown key(s) {sorted(unknown)} in certificate")
+        raise CertificateError(f"unknown key(s) {sorted(unknown)} in certificate. Fix: remove them; a certificate "
+                               "file is written by `hai-analysis certify --out` and not edited by hand")

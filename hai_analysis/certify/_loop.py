@@ -4,24 +4,62 @@ from __future__ import annotations
 
 import hashlib
 import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
+from .._input import is_number, load_data
 
-__all__ = ["LinearLoop"]
+__all__ = ["LinearLoop", "MAX_FILE_DIM"]
 
 _FILE_KEYS = {"A", "B", "K", "C", "name"}
+#: Largest dimension (rows or columns) of any matrix in a loop file, so at most this many states, inputs
+#: and outputs.  Measured on random stable loops with state feedback (2 cores): the default tight method
+#: takes 7 s at 5 states, 38 s at 10, 200 s and 1.5 GB at 15, more than 10 minutes and 4 GB at 20, and
+#: runs out of 24 GB at 50 (the closed form: 5 s at 20 states, 37 s at 50).
+MAX_FILE_DIM = 15
+#: What a loop file is, as named in the messages of :meth:`LinearLoop.from_file`.
+LOOP_FILE = "a loop file (JSON or TOML with matrices A, B, K and optional C, name)"
 
 
-def _matrix(value, key: str) -> np.ndarray:
+def _check_entries(value, key: str, limit: int | None) -> None:
+    """Every entry a number (never a string or a boolean); with ``limit``, at most ``limit`` rows and columns."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "iuf":
+            raise ParameterError(f"'{key}' has entries of type {value.dtype}; give a matrix of numbers")
+        return
+    if is_number(value):
+        return
+    if not isinstance(value, (list, tuple)):
+        raise ParameterError(f"'{key}' is {type(value).__name__} {value!r}; give a matrix of numbers "
+                             f"(list of rows), e.g. {key} = [[0.0, 1.0]]")
+    if limit is not None and len(value) > limit:
+        raise ParameterError(f"'{key}' has {len(value)} rows, above the limit of {limit} for a loop file "
+                             f"(hai_analysis.certify._loop.MAX_FILE_DIM). Fix: give a loop of at most {limit} "
+                             "states, inputs and outputs")
+    for i, row in enumerate(value):
+        entries = row if isinstance(row, (list, tuple, np.ndarray)) else [row]
+        if limit is not None and len(entries) > limit:
+            raise ParameterError(f"'{key}[{i}]' has {len(entries)} columns, above the limit of {limit} for a loop "
+                                 f"file (MAX_FILE_DIM). Fix: give a loop of at most {limit} states, inputs and "
+                                 "outputs")
+        for j, v in enumerate(entries):
+            if isinstance(v, (list, tuple, np.ndarray)):
+                continue          # more than two dimensions: reported by _matrix as not 2-D
+            if not is_number(v):
+                at = f"{key}[{i}][{j}]" if entries is row else f"{key}[{i}]"
+                raise ParameterError(f"'{at}' is the {type(v).__name__} {v!r}, not a number. Fix: write numbers "
+                                     "without quotes (0, 1.5, -2e-3); booleans are not numbers")
+
+
+def _matrix(value, key: str, limit: int | None = None) -> np.ndarray:
+    _check_entries(value, key, limit)
     try:
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"'{key}' must be a matrix of numbers (list of rows); {exc}") from None
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ParameterError(f"'{key}' must be a matrix of numbers (list of rows of equal length); {exc}") from None
     if arr.ndim == 1:
         arr = arr.reshape(-1, 1) if key == "B" else arr.reshape(1, -1)
     if arr.ndim != 2:
@@ -82,7 +120,16 @@ class LinearLoop:
     # --- construction from data -------------------------------------------------------------
     @classmethod
     def from_dict(cls, data: dict) -> "LinearLoop":
-        """Build from a mapping with keys ``A``, ``B``, ``K`` and optional ``C``, ``name``."""
+        """Build from a mapping with keys ``A``, ``B``, ``K`` and optional ``C``, ``name`` (data of a loop file).
+
+        Entries must be numbers (a string such as ``"0"`` or a boolean is refused, not coerced) and no
+        matrix may have more than :data:`MAX_FILE_DIM` rows or columns; both are checked before any work.
+
+        Raises
+        ------
+        ParameterError, ModelDimensionError
+            Naming the key (and the entry) and the fix.
+        """
         if not isinstance(data, dict):
             raise ParameterError("a loop description must be a mapping with keys A, B, K (optional C, name)")
         unknown = set(data) - _FILE_KEYS
@@ -91,11 +138,24 @@ class LinearLoop:
         for key in ("A", "B", "K"):
             if key not in data:
                 raise ParameterError(f"missing key '{key}'; add it as a list of rows, e.g. {key} = [[0.0, 1.0]]")
-        return cls(data["A"], data["B"], data["K"], data.get("C"), str(data.get("name", "loop")))
+        name = data.get("name", "loop")
+        if not isinstance(name, str):
+            raise ParameterError(f"'name' is the {type(name).__name__} {name!r}; write it as a string, e.g. "
+                                 'name = "my loop"')
+        mats = {k: _matrix(data[k], k, MAX_FILE_DIM) for k in ("A", "B", "K", "C") if data.get(k) is not None}
+        return cls(mats["A"], mats["B"], mats["K"], mats.get("C"), name)
 
     @classmethod
     def from_file(cls, path: str | Path) -> "LinearLoop":
         """Read a loop from a JSON or TOML data file (data only; nothing is evaluated).
+
+        The file goes through the input layer (:mod:`hai_analysis._input`: size and nesting limits,
+        duplicate keys refused) and then :meth:`from_dict`; every error names the file.
+
+        Raises
+        ------
+        ParameterError, ModelDimensionError
+            Naming the file, the key and the fix.
 
         Examples
         --------
@@ -105,21 +165,11 @@ class LinearLoop:
         >>> LinearLoop.from_file(p).n_states
         2
         """
-        path = Path(path)
-        text = path.read_text(encoding="utf-8")
-        if path.suffix.lower() == ".toml":
-            try:
-                data = tomllib.loads(text)
-            except tomllib.TOMLDecodeError as exc:
-                raise ParameterError(f"{path}: not valid TOML ({exc})") from None
-        elif path.suffix.lower() == ".json":
-            try:
-                data = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise ParameterError(f"{path}: not valid JSON ({exc})") from None
-        else:
-            raise ParameterError(f"{path}: use a .json or .toml file")
-        return cls.from_dict(data)
+        data = load_data(path, expected=LOOP_FILE)
+        try:
+            return cls.from_dict(data)
+        except (ParameterError, ModelDimensionError) as exc:
+            raise type(exc)(f"{path}: {exc}") from None
 
     def to_dict(self) -> dict:
         """Plain-data form (lists of floats), the inverse of :meth:`from_dict`."""

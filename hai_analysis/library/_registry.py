@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Callable, Mapping
 
 from .._errors import ParameterError
+from .._input import MAX_TAU
 from ..loop import ClosedLoop
 
 __all__ = ["BuiltinModel", "MODELS", "resolve_model", "parse_overrides"]
@@ -112,7 +113,7 @@ def parse_overrides(items) -> dict[str, str]:
         if not sep or not key or not value:
             raise ParameterError(f"override {item!r} must look like NAME=VALUE, e.g. k_p=40")
         if key in out:
-            raise ParameterError(f"override {key!r} given twice")
+            raise ParameterError(f"override {key!r} given twice ({out[key]!r} and {value!r}); give it once")
         out[key] = value
     return out
 
@@ -125,7 +126,8 @@ def _typed(field: dataclasses.Field, key: str, text: str):
         if kind in (float, "float"):
             return float(text)
     except ValueError:
-        raise ParameterError(f"setting {key!r} needs a {kind if isinstance(kind, str) else kind.__name__}; got {text!r}") from None
+        need = "an integer (digits only, e.g. 20)" if kind in (int, "int") else "a number (e.g. 0.5)"
+        raise ParameterError(f"setting {key!r} needs {need}; got {text!r}") from None
     if "tuple" in str(kind):
         raise ParameterError(f"setting {key!r} cannot be given on the command line")
     return text
@@ -149,7 +151,10 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
     Raises
     ------
     ParameterError
-        Unknown model name or key, or a value of the wrong type.
+        Unknown model name or key, a value of the wrong type, a non-finite
+        parameter, a setting out of its model's range, or a tau parameter
+        (by :attr:`loop.samplers.tau_names <hai_analysis.loop.ClosedLoop.samplers>`)
+        outside ``(0, MAX_TAU]`` (:data:`hai_analysis._input.MAX_TAU`).
     """
     if name not in MODELS:
         raise ParameterError(f"unknown model {name!r}; built-in models: {', '.join(MODELS)}")
@@ -175,4 +180,8 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
     config = model.config_type().with_overrides(**settings) if settings else model.config_type()
     loop = model.build(config) if settings else default_loop
     loop.params.values(params)  # validates finiteness
+    for tau in loop.samplers.tau_names:
+        if tau in params and not 0 < params[tau] <= MAX_TAU:
+            raise ParameterError(f"{tau} = {params[tau]:g} is out of range: a minimum inter-sample time must be in "
+                                 f"(0, {MAX_TAU:g}] s. Fix: --set {tau}=<a value in that range>")
     return model, config, loop, params

@@ -43,6 +43,7 @@ from typing import Literal
 import numpy as np
 
 from .._errors import ParameterError
+from .._input import MAX_HORIZON
 
 __all__ = ["SearchRescueConfig", "MISSIONS", "Mission", "TAUS", "KP_VALUES", "HORIZON", "CONVERGENCE_TOL",
            "RESIDUAL_TRANSIENT_END"]
@@ -59,6 +60,11 @@ CONVERGENCE_TOL = 0.01
 RESIDUAL_TRANSIENT_END = 0.4
 
 TWO_PI = 2.0 * np.pi
+#: Allowed sizes ``[lo, hi]``: the graph has n_agents^2 cohesion terms; building it takes about 11 s and
+#: 230 MB at 200 agents (16 s and 420 MB at 300), and about 3.5 s at 1000 survivors (measured).
+SIZE_RANGES = {"n_agents": (2, 200), "n_survivors": (1, 1000)}
+#: Allowed ranges of the settings that place the survivors (km, fraction of the horizon, s).
+FLOAT_RANGES = {"survivor_spread": (0.0, 1e3), "survivor_window": (0.0, 1.0), "horizon": (0.0, MAX_HORIZON)}
 
 
 @dataclass(frozen=True)
@@ -90,7 +96,8 @@ class SearchRescueConfig:
     Attributes
     ----------
     n_agents, n_survivors : int
-        Swarm size ``n_a`` and number of survivors ``n_s`` (paper: 10, 10).
+        Swarm size ``n_a`` and number of survivors ``n_s`` (paper: 10, 10;
+        allowed ranges :data:`SIZE_RANGES`: 2..200 and 1..1000).
     reference_reading, status_reading, error_reading : str
         See the module docstring.
     controller : {"proportional", "feedforward"}
@@ -168,10 +175,20 @@ class SearchRescueConfig:
                               ("trigger", ("paper", "periodic"))):
             if getattr(self, name) not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}; got {getattr(self, name)!r}")
-        for name in ("n_agents", "n_survivors"):
+        for name, (lo, hi) in SIZE_RANGES.items():
             v = getattr(self, name)
-            if int(v) != v or v < (2 if name == "n_agents" else 1):
-                raise ParameterError(f"{name} must be an integer >= {2 if name == 'n_agents' else 1}; got {v!r}")
+            if isinstance(v, bool) or int(v) != v or not lo <= v <= hi:
+                raise ParameterError(f"{name} must be an integer in [{lo}, {hi}]; got {v!r}. Fix: --set {name}=<an "
+                                     f"integer in that range> (the upper limit bounds the model's size)")
+        if isinstance(self.survivor_seed, bool) or int(self.survivor_seed) != self.survivor_seed \
+                or self.survivor_seed < 0:
+            raise ParameterError(f"survivor_seed must be a non-negative integer; got {self.survivor_seed!r}. "
+                                 "Fix: --set survivor_seed=1 (any integer >= 0)")
+        for name, (lo, hi) in FLOAT_RANGES.items():
+            v = getattr(self, name)
+            if not lo <= v <= hi:       # also refuses NaN
+                raise ParameterError(f"{name} must be in [{lo:g}, {hi:g}]; got {v!r}. Fix: --set {name}=<a value in "
+                                     "that range>")
         if self.survivors is None:
             object.__setattr__(self, "survivors", self._draw_survivors())
         elif len(self.survivors) != self.n_survivors:

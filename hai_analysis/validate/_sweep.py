@@ -13,6 +13,7 @@ import json
 import logging
 import os
 import time
+import warnings
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -23,7 +24,12 @@ from ._sweep_result import RUNS_FILE, SPEC_FILE, SweepResult
 from ._sweep_runs import RUN_KEY, chunk_plan, convergence_info, simulate_chunk, typed_frame
 from ._sweep_spec import SweepSpec
 
-__all__ = ["run_sweep", "LOCAL_MODES", "DEFAULT_LOCAL_MODE", "PARTS_PREFIX"]
+__all__ = ["run_sweep", "LOCAL_MODES", "DEFAULT_LOCAL_MODE", "PARTS_PREFIX", "PartFileWarning"]
+
+
+class PartFileWarning(RuntimeWarning):
+    """Unreadable part files (a killed run's leftovers) were deleted on resume; their tasks run again."""
+
 
 #: Local execution modes: ``"processes"`` (a ``distributed.LocalCluster`` with one
 #: single-threaded worker process per core), ``"threads"`` (a LocalCluster with one
@@ -47,6 +53,33 @@ def _cores() -> int:
 
 def _write_parquet(path: Path, df) -> Path:
     return atomic_write(path, lambda fh: df.to_parquet(fh, index=False))
+
+
+def _discard_unreadable(paths: list[Path]) -> list[str]:
+    """Delete the part files among ``paths`` that exist but cannot be read (their tasks run again); warn."""
+    import pandas as pd
+
+    bad = []
+    for path in paths:
+        if path.exists():
+            try:
+                pd.read_parquet(path)
+            except Exception:            # truncated or corrupt: pyarrow raises ArrowInvalid, OSError, ...
+                path.unlink()
+                bad.append(path.name)
+    if bad:
+        warnings.warn(f"discarded {len(bad)} unreadable part file(s) in {paths[0].parent}: {', '.join(bad)}; "
+                      "their tasks are run again", PartFileWarning, stacklevel=3)
+    return bad
+
+
+def _remove_empty(parts_dir: Path, created: list[Path]) -> None:
+    """After a failure: remove ``parts_dir`` if it holds no part file, and the folders this run created, if empty."""
+    for folder in [parts_dir] + [p for p in created if p != parts_dir]:
+        try:
+            folder.rmdir()                # only succeeds on an empty folder
+        except OSError:
+            pass
 
 
 @contextmanager
@@ -125,7 +158,10 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out_dir: str | os.PathLike, *
     rerun skips those tasks.  The digest is a hash of the checked spec, so a
     changed spec never reuses parts of another.  If a task fails, the
     exception propagates after the other running tasks are cancelled; the
-    parts written so far stay.
+    parts written so far stay (an empty part folder, and folders this run
+    created and left empty, are removed).  A part file that cannot be read
+    (truncated by a killed run) is deleted, its task run again, and reported
+    (a :class:`PartFileWarning` and ``parts_discarded`` in ``spec.json``).
 
     Examples
     --------
@@ -138,12 +174,14 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out_dir: str | os.PathLike, *
         spec = SweepSpec.from_toml(spec)
     out = Path(out_dir)
     parts_dir = out / (PARTS_PREFIX + spec.digest())
+    created = [p for p in (parts_dir, *parts_dir.parents) if not p.exists()]      # removed again if left empty
     parts_dir.mkdir(parents=True, exist_ok=True)
     plan = chunk_plan(spec)
 
     def part_path(task) -> Path:
         return parts_dir / f"{task[0]}-{task[1]:04d}.parquet"
 
+    discarded = _discard_unreadable([part_path(task) for task in plan])
     todo = [task for task in plan if not part_path(task).exists()]
     started = time.perf_counter()
     bar = None
@@ -161,6 +199,9 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out_dir: str | os.PathLike, *
         if todo:
             with _client(scheduler) as client:
                 _execute(client, spec, todo, on_done)
+    except BaseException:
+        _remove_empty(parts_dir, created)
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -171,7 +212,7 @@ def run_sweep(spec: SweepSpec | str | os.PathLike, out_dir: str | os.PathLike, *
     convergence = convergence_info(spec)
     meta = {"spec": spec.to_dict(), "digest": spec.digest(), "convergence": convergence,
             "n_runs": int(len(table)), "n_tasks": len(plan),
-            "tasks_run": len(todo), "tasks_resumed": len(plan) - len(todo),
+            "tasks_run": len(todo), "tasks_resumed": len(plan) - len(todo), "parts_discarded": discarded,
             "scheduler": scheduler if isinstance(scheduler, str) or scheduler is None else type(scheduler).__name__,
             "elapsed_s": time.perf_counter() - started}
     atomic_write(out / SPEC_FILE, lambda fh: fh.write(json.dumps(meta, indent=2, default=str)), binary=False)

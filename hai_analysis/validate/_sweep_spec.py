@@ -14,7 +14,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -23,10 +22,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from .._errors import ParameterError
+from .._input import MAX_HORIZON, load_toml
 from ..loop import SAMPLERS
 
-__all__ = ["SweepSpec", "Distribution", "SweepSpecError", "DISTRIBUTIONS", "DEFAULT_CHUNK_SIZE", "TAU_KEYS"]
+__all__ = ["SweepSpec", "Distribution", "SweepSpecError", "DISTRIBUTIONS", "DEFAULT_CHUNK_SIZE", "TAU_KEYS",
+           "MAX_RUNS"]
 
+#: Most runs in one spec (missions x tau grid x commanders), checked before any grid is built.
+MAX_RUNS = 10 ** 6
 #: Commanders per task: one task simulates one mission for this many commanders at every tau.
 DEFAULT_CHUNK_SIZE = 10
 #: Distribution kinds and their required (and optional) keys.
@@ -53,7 +56,7 @@ class SweepSpecError(ParameterError):
 
 
 def _fail(where: str, problem: str, fix: str) -> SweepSpecError:
-    return SweepSpecError(f"[{where}] {problem}. Fix: {fix}")
+    return SweepSpecError(f"[{where}] {problem.rstrip('.')}. Fix: {fix}")
 
 
 def _check_keys(table: Any, allowed: tuple[str, ...], where: str) -> dict:
@@ -132,8 +135,9 @@ def _grid(value: Any, where: str) -> tuple[float, ...]:
         if missing:
             raise _fail(where, f"a grid table needs {', '.join(missing)}", "write { start = 0.1, stop = 2.0, num = 20 }")
         num = value["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise _fail(f"{where}.num", f"must be an integer >= 1, got {num!r}", "write num = 20")
+        if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_RUNS:
+            raise _fail(f"{where}.num", f"must be an integer in [1, {MAX_RUNS}] (the most runs in one spec), "
+                        f"got {num!r}", "write num = 20, or split the study into several specs")
         spacing = value.get("spacing", "linear")
         if spacing not in _SPACINGS:
             raise _fail(f"{where}.spacing", f"unknown spacing {spacing!r}", f"use one of {', '.join(_SPACINGS)}")
@@ -213,8 +217,9 @@ class SweepSpec:
         Raises
         ------
         SweepSpecError
-            Unreadable TOML, unknown key, wrong type, empty grid, ``tau <= 0``,
-            unknown model, mission, setting or commander parameter.
+            Unreadable TOML (or too large or deep, :mod:`hai_analysis._input`),
+            unknown key, wrong type, empty grid, ``tau <= 0``, more than
+            :data:`MAX_RUNS` runs, unknown model, mission, setting or commander parameter.
 
         Examples
         --------
@@ -222,13 +227,11 @@ class SweepSpec:
         >>> spec.n_runs                                                # doctest: +SKIP
         3000
         """
+        data = load_toml(path, expected="a sweep spec (TOML, docs/sweeps.md)", error=SweepSpecError)
         try:
-            data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as err:
-            raise SweepSpecError(f"{path}: not valid TOML ({err}). Fix the syntax at that line") from None
-        except OSError as err:
-            raise SweepSpecError(f"cannot read sweep spec {path}: {err.strerror}") from None
-        return cls.from_dict(data)
+            return cls.from_dict(data)
+        except SweepSpecError as err:
+            raise SweepSpecError(f"{path}: {err}") from None
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "SweepSpec":
@@ -249,25 +252,26 @@ class SweepSpec:
             settings[k] = str(v)
         sweep = _check_keys(data["sweep"], _SWEEP_KEYS, "sweep")
         missions = sweep.get("missions")
-        if not isinstance(missions, list) or not missions or not all(isinstance(m, str) for m in missions):
-            raise _fail("sweep.missions", f"must be a non-empty list of names, got {missions!r}",
-                        "write missions = [...] with some of the model's missions")
+        if (not isinstance(missions, list) or not missions or not all(isinstance(m, str) for m in missions)
+                or len(set(missions)) != len(missions)):
+            raise _fail("sweep.missions", f"must be a non-empty list of distinct names, got {missions!r}",
+                        "write missions = [...] with some of the model's missions, each once")
         per_sampler = [k for k in TAU_KEYS if k in sweep]
         if "tau" in sweep and per_sampler:
             raise _fail("sweep", f"give either tau (every sampler) or {' and/or '.join(TAU_KEYS)}, not both",
                         "remove one form")
         if "tau" in sweep:
-            pairs = tuple((t,) * len(TAU_KEYS) for t in _grid(sweep["tau"], "sweep.tau"))
+            grids = [_grid(sweep["tau"], "sweep.tau")]
         elif per_sampler:
             grids = [_grid(sweep[k], f"sweep.{k}") if k in sweep else (None,) for k in TAU_KEYS]
-            pairs = tuple(itertools.product(*grids))
         else:
             raise _fail("sweep", "no tau grid", f"add tau = [...] (every sampler) or {' and/or '.join(TAU_KEYS)}")
         if "horizon" not in sweep:
             raise _fail("sweep.horizon", "missing", "add horizon = 40.0 (seconds)")
         horizon = _number(sweep["horizon"], "sweep.horizon")
-        if horizon <= 0:
-            raise _fail("sweep.horizon", f"must be > 0, got {horizon:g}", "give the simulated time in seconds")
+        if not 0 < horizon <= MAX_HORIZON:
+            raise _fail("sweep.horizon", f"must be in (0, {MAX_HORIZON:g}] s, got {horizon:g}",
+                        "give the simulated time in seconds (the cap bounds the work of every run)")
         chunk = sweep.get("chunk_size", DEFAULT_CHUNK_SIZE)
         if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
             raise _fail("sweep.chunk_size", f"must be an integer >= 1, got {chunk!r}", "write chunk_size = 10")
@@ -277,6 +281,12 @@ class SweepSpec:
             if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "n" else 0):
                 raise _fail(f"commanders.{key}", f"must be an integer >= {1 if key == 'n' else 0}, got {v!r}",
                             f"write {key} = {50 if key == 'n' else 1}")
+        n_runs = len(missions) * math.prod(map(len, grids)) * com["n"]       # checked before the grid is built
+        if n_runs > MAX_RUNS:
+            raise _fail("sweep", f"{len(missions)} missions x {' x '.join(str(len(g)) for g in grids)} tau values x "
+                        f"{com['n']} commanders = {n_runs} runs, above the limit of {MAX_RUNS} in one spec",
+                        "use fewer commanders or coarser grids, or split the study into several specs")
+        pairs = tuple((t,) * len(TAU_KEYS) for t in grids[0]) if "tau" in sweep else tuple(itertools.product(*grids))
         kappa_tab = com.get("kappa", {})
         if not isinstance(kappa_tab, dict):
             raise _fail("commanders.kappa", "must be a table of distributions", "write [commanders.kappa.trust_rate]")
@@ -301,7 +311,8 @@ class SweepSpec:
         try:
             _, _, loop, _ = resolve_model(self.model, self.settings)
         except ParameterError as err:
-            raise _fail("model.settings", str(err), "remove or rename that setting") from None
+            problem, _, fix = str(err).partition(". Fix: ")
+            raise _fail("model.settings", problem, fix.replace("--set ", "") or "remove or rename that setting") from None
         for name, key in zip(SAMPLERS, TAU_KEYS):
             if key in tau_keys and name not in loop.samplers:
                 raise _fail(f"sweep.{key}", f"{self.model} has no {name} sampler (its samplers: "
