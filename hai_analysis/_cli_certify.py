@@ -24,7 +24,16 @@ from ._errors import HaiError
 
 
 def _is_file_model(model: str) -> bool:
-    return Path(model).suffix.lower() in (".json", ".toml")
+    """A linear loop given as data (A, B, K); a model file (a TOML with a [model] table) is not one."""
+    from .library._file_models import is_model_file
+
+    return Path(model).suffix.lower() in (".json", ".toml") and not is_model_file(model)
+
+
+def _is_model_file(model) -> bool:
+    from .library._file_models import is_model_file
+
+    return model is not None and is_model_file(model)
 
 
 def _linear(model: str):
@@ -33,6 +42,14 @@ def _linear(model: str):
     if not Path(model).is_file():
         raise click.UsageError(f"model file {model!r} does not exist")
     return LinearLoop.from_file(model)
+
+
+def _rebuilt(cert, model_file):
+    """``(loop, problem)`` of a certificate of a model file, from that file."""
+    from .library import rebuild
+
+    _spec, loop, problem = rebuild(cert.model, mode=getattr(cert, "mode", "design"), model_file=model_file)
+    return loop, problem
 
 
 def _requested(loop, tau, tau_p, tau_c):
@@ -80,8 +97,8 @@ def _options(spec, items, manifold, no_hooks):
 def _builtin(model, overrides, mode, items, manifold, no_hooks, region, tau, tau_p, tau_c):
     from .library import MODELS, builtin_problem, parse_overrides, resolve_model
 
-    if model not in MODELS:
-        raise click.UsageError(f"unknown model {model!r}: give a built-in model ({', '.join(MODELS)}) or a "
+    if model not in MODELS and not _is_model_file(model):
+        raise click.UsageError(f"unknown model {model!r}: give a built-in model ({', '.join(MODELS)}), a model file or a "
                                ".json/.toml loop file")
     spec, config, loop, params = resolve_model(model, parse_overrides(overrides))
     taus = _requested(loop, tau, tau_p, tau_c)
@@ -211,9 +228,9 @@ def register(main: click.Group) -> None:
                 named = (c.model or {}).get("name") if c.model else None
                 if named is None:
                     raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
-                if model is not None and model != named:
+                if model is not None and model != named and not _is_model_file(model):
                     raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
-                report = verify_builtin(c, seed=seed)
+                report = verify_builtin(c, seed=seed, model_file=model if _is_model_file(model) else None)
         except (HaiError, ValueError) as exc:
             _fail(exc)
         data = {"accepted": report.accepted, "checks": [{"name": k.name, "passed": k.passed, "detail": k.detail,
@@ -259,14 +276,16 @@ def _validate_command() -> click.Command:
             named = (c.model or {}).get("name") if c.model else None
             if lin is None and named is None:
                 raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
-            if lin is None and model is not None and model != named:
+            if lin is None and model is not None and model != named and not _is_model_file(model):
                 raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
-            report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon)
+            report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon,
+                                  model_file=model if _is_model_file(model) else None)
             two = getattr(c, "kind", "") == "two-block-small-gain"
             budget = budget if two else 0
             data = report.to_dict()
             if budget:
-                data["falsification"] = falsify_certificate(c, budget=budget, seed=seed, horizon=horizon)
+                loop_pb = _rebuilt(c, model) if _is_model_file(model) else (None, None)
+                data["falsification"] = falsify_certificate(c, *loop_pb, budget=budget, seed=seed, horizon=horizon)
                 if not data["falsification"]["broken"]:
                     data["falsification"].pop("z0", None)     # the witness state matters only when broken
         except (HaiError, ValueError) as exc:

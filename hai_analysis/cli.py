@@ -43,10 +43,15 @@ def _model_options(fn):
     return fn
 
 
-@main.command()
+@main.group(invoke_without_command=True)
 @click.option("--json", "as_json", is_flag=True, help="Print the models as JSON.")
-def models(as_json) -> None:
-    """List the built-in models: parameters, settings, samplers and what can be certified."""
+@click.pass_context
+def models(ctx, as_json) -> None:
+    """List the built-in models: parameters, settings, samplers and what can be certified.
+
+    `hai-analysis models check FILE` parses a model file and reports on it."""
+    if ctx.invoked_subcommand is not None:
+        return
     import dataclasses
 
     from .library import MODELS
@@ -66,6 +71,21 @@ def models(as_json) -> None:
         lines.append(f"  settings: {', '.join(settings)}")
         lines.append(f"  certify options: {', '.join(m.certify_options) or 'none'}; certifiable: {m.certifiable}")
     _emit({"models": out}, as_json, "\n".join(lines))
+
+
+@models.command("check")
+@click.argument("path", type=click.Path(dir_okay=False, path_type=Path))
+def models_check(path) -> None:
+    """Parse the model file PATH (never executed) and report its blocks, samplers and missions."""
+    from .modelfile import check_model
+
+    try:
+        if not path.is_file():
+            raise click.UsageError(f"model file {str(path)!r} does not exist")
+        text = check_model(path)
+    except (HaiError, ValueError, OSError) as exc:
+        _fail(exc)
+    click.echo(text)
 
 
 @main.command()

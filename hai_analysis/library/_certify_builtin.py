@@ -72,15 +72,28 @@ def builtin_problem(spec: BuiltinModel, config, params: Mapping[str, float] | No
     return loop, problem
 
 
-def rebuild(record: Mapping, *, mode: str = "design", region_radius=None):
+def rebuild(record: Mapping, *, mode: str = "design", region_radius=None, model_file=None):
     """``(spec, loop, problem)`` from a certificate's model record.
+
+    Parameters
+    ----------
+    record : mapping
+        The certificate's ``model`` record.
+    mode : {"design", "check"}
+    region_radius : float, optional
+        Override of the stored radius.
+    model_file : path, optional
+        The model file, for a certificate of a model file (default: the path stored in the record).
 
     Raises
     ------
     CertificateError
-        If the record names no built-in model or its settings do not build one.
+        If the record names no built-in model or its settings do not build one, or a model file is
+        missing or differs from the one certified (SHA-256).
     """
     name = record.get("name") if isinstance(record, Mapping) else None
+    if isinstance(record, Mapping) and record.get("source") == "file":
+        return _rebuild_file(record, mode, region_radius, model_file)
     if record.get("source") != "builtin" or name not in MODELS:
         raise CertificateError(f"the certificate is for model {name!r}, which is not a built-in model "
                                f"({', '.join(MODELS)}); verify it from Python with the loop it was made for")
@@ -98,7 +111,7 @@ def rebuild(record: Mapping, *, mode: str = "design", region_radius=None):
     return spec, loop, problem
 
 
-def verify_builtin(cert, *, seed: int = 0):
+def verify_builtin(cert, *, seed: int = 0, model_file=None):
     """:func:`~hai_analysis.certify.verify_certificate` of a certificate of a built-in model, rebuilt from its record.
 
     A record that does not rebuild a model is a rejection with its reason, not an exception.
@@ -107,7 +120,30 @@ def verify_builtin(cert, *, seed: int = 0):
 
     record = getattr(cert, "model", None) or {}
     try:
-        _spec, loop, problem = rebuild(record, mode=getattr(cert, "mode", "design"))
+        _spec, loop, problem = rebuild(record, mode=getattr(cert, "mode", "design"), model_file=model_file)
     except CertificateError as exc:
         return VerificationReport((Check("rebuild model", False, str(exc)),))
     return verify_certificate(cert, loop, problem, seed=seed)
+
+
+def _rebuild_file(record, mode, region_radius, model_file):
+    from pathlib import Path
+
+    from ._file_models import file_model
+
+    path = Path(model_file or record.get("path", ""))
+    if not path.is_file():
+        raise CertificateError(f"the certificate is for the model file {record.get('path')!r}, which is not there; "
+                               "give the model file")
+    spec = file_model(path)
+    import hashlib
+
+    digest = hashlib.sha256(path.read_text(encoding="utf-8").encode()).hexdigest()
+    if digest != record.get("sha256"):
+        raise CertificateError(f"{path} is not the model file the certificate was made for (SHA-256 differs); "
+                               "certify the edited file again")
+    options = dict(record.get("options") or {})
+    radius = region_radius if region_radius is not None else options.get("region_radius")
+    loop, problem = builtin_problem(spec, spec.config_type(), record.get("parameters"), options, mode=mode,
+                                    region_radius=radius)
+    return spec, loop, problem

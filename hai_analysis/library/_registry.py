@@ -139,7 +139,8 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
     Parameters
     ----------
     name : str
-        Name of a built-in model (see :data:`MODELS`).
+        Name of a built-in model (see :data:`MODELS`) or the path of a model file
+        (:func:`hai_analysis.modelfile.load_model`; parsed, never executed).
     overrides : mapping of str to str
         ``{key: value}`` from ``--set key=value``.
 
@@ -156,9 +157,15 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
         (by :attr:`loop.samplers.tau_names <hai_analysis.loop.ClosedLoop.samplers>`)
         outside ``(0, MAX_TAU]`` (:data:`hai_analysis._input.MAX_TAU`).
     """
-    if name not in MODELS:
-        raise ParameterError(f"unknown model {name!r}; built-in models: {', '.join(MODELS)}")
-    model = MODELS[name]
+    from ._file_models import file_model, is_model_file
+
+    if name in MODELS:
+        model = MODELS[name]
+    elif is_model_file(name):
+        model = file_model(name)
+    else:
+        raise ParameterError(f"unknown model {name!r}; built-in models: {', '.join(MODELS)}, or the path of a "
+                             "model file (TOML with a [model] table, docs/model_files.md)")
     overrides = dict(overrides or {})
     fields = {f.name: f for f in dataclasses.fields(model.config_type)}
     # parameter names are known only after building; build the default first
