@@ -19,6 +19,7 @@ import click
 
 from ._cli_common import EXIT_NEGATIVE
 from ._cli_common import emit as _emit
+from ._cli_common import exit_status
 from ._cli_common import fail as _fail
 from ._errors import HaiError
 
@@ -162,11 +163,11 @@ def register(main: click.Group) -> None:
             if out is not None:
                 cert.save(out)
                 text += f"\nwrote {out}"
-        except (HaiError, ValueError, OSError) as exc:
+        except (HaiError, ValueError, OSError, ArithmeticError) as exc:
             _fail(exc)
         _emit(cert.to_dict(), as_json, text)
         if not cert.certified:
-            sys.exit(EXIT_NEGATIVE)
+            sys.exit(exit_status(cert.certified, cert.status.value))
 
     @main.command("tau-bounds")
     @click.argument("model")
@@ -202,7 +203,7 @@ def register(main: click.Group) -> None:
                 c = certs[method]
                 text = (f"{name}: tau* = {c.tau_star} s ({method}); closed form {certs['closed-form'].tau_star} s; "
                         f"exact periodic limit {exact:.5g} s" if exact else f"{name}: tau* = {c.tau_star} s")
-        except (HaiError, ValueError) as exc:
+        except (HaiError, ValueError, ArithmeticError) as exc:
             _fail(exc)
         _emit(data, as_json, text)
 
@@ -231,7 +232,7 @@ def register(main: click.Group) -> None:
                 if model is not None and model != named and not _is_model_file(model):
                     raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
                 report = verify_builtin(c, seed=seed, model_file=model if _is_model_file(model) else None)
-        except (HaiError, ValueError) as exc:
+        except (HaiError, ValueError, ArithmeticError) as exc:
             _fail(exc)
         data = {"accepted": report.accepted, "checks": [{"name": k.name, "passed": k.passed, "detail": k.detail,
                                                           "witness": k.witness} for k in report.checks]}
@@ -288,7 +289,7 @@ def _validate_command() -> click.Command:
                 data["falsification"] = falsify_certificate(c, *loop_pb, budget=budget, seed=seed, horizon=horizon)
                 if not data["falsification"]["broken"]:
                     data["falsification"].pop("z0", None)     # the witness state matters only when broken
-        except (HaiError, ValueError) as exc:
+        except (HaiError, ValueError, ArithmeticError) as exc:
             _fail(exc)
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)

@@ -2,28 +2,42 @@
 
 from __future__ import annotations
 
+import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from .._errors import ParameterError
 from ._certificate import METHODS, Certificate
-from ._hinf import hinf_norm
-from ._lmi import bounded_real_gamma, certify_brl
+from ._hinf import balance_diagonal, hinf_norm
+from ._lmi import bounded_real_gamma, certify_brl, riccati_brl
 from ._loop import LinearLoop
 from ._periodic import exact_periodic_limit
-from ._status import CertificateStatus, margin_of, solver_record
+from ._status import CertificateStatus, NumericalError, margin_of, solver_record
 from ._tau import closed_form_tau
 from ._tight import JUMP_MARGIN, TIGHT_GRID_SEGMENTS, TIMERS, tight_feasible, tight_tau
 
 __all__ = ["certify_linear", "emulation_data"]
 
-#: gamma used in the bound is the H-inf norm inflated by this relative slack (makes the BRL strict).
-GAMMA_SLACK = 1e-5
-#: L used in the bound is ||C B K|| inflated by this relative slack (makes L^2 I - (CBK)'CBK > 0).
-L_SLACK = 1e-9
+#: Relative slacks tried in turn for gamma = ||G||_inf (1 + slack): the first whose strict bounded-real LMI
+#: is solved **and** whose margins hold (recomputed in the loop's coordinates) is used and stored.
+GAMMA_SLACKS = (1e-5, 1e-4, 1e-3, 1e-2)
+#: The first of them (the value of every loop that needed no retry).
+GAMMA_SLACK = GAMMA_SLACKS[0]
+#: Relative slacks tried in turn for L = ||C B K|| (1 + slack) until L^2 I - (CBK)'(CBK) > 0 holds with
+#: the relative safety margin (2 slack > LMI_SAFETY_REL is enough: the first normally does).
+L_SLACKS = (1e-9, 1e-8, 1e-7, 1e-6)
+L_SLACK = L_SLACKS[0]
+#: Up to this many states the strict bounded-real inequality is solved as an SDP (and the minimised LMI
+#: gamma is stored as a cross-check); above it (the SDP grows like n^6) only the Riccati construction is
+#: used, which is also the fallback when the SDP does not certify at a slack.
+BRL_SDP_MAX_STATES = 16
 #: Bisection bracket of the tight method when no periodic limit was found: this many closed-form bounds.
 TAU_MAX_OVER_CLOSED_FORM = 10.0
+
+#: Exceptions of numerical routines that become NUMERICAL_ERROR (LinAlgError is a ValueError).
+_NUMERICAL_EXCEPTIONS = (ArithmeticError, ValueError, np.linalg.LinAlgError)
 
 
 def emulation_data(loop: LinearLoop) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -37,6 +51,26 @@ def emulation_data(loop: LinearLoop) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return acl, bk, loop.C @ acl, loop.C @ bk
 
 
+def _numeric(routine: str, fn, *args, **kwargs):
+    """Call ``fn``; a numerical exception or a non-finite float result becomes :class:`NumericalError`."""
+    try:
+        out = fn(*args, **kwargs)
+    except NumericalError as exc:
+        raise NumericalError(f"{routine}: {exc}") from None
+    except ParameterError:
+        raise
+    except _NUMERICAL_EXCEPTIONS as exc:
+        raise NumericalError(f"{routine}: {type(exc).__name__}: {exc}") from None
+    if isinstance(out, float) and np.isnan(out):
+        raise NumericalError(f"{routine}: returned NaN")
+    return out
+
+
+def _finite_constants(constants: dict) -> dict:
+    """Constants safe for JSON (NaN / inf floats replaced by None)."""
+    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in constants.items()}
+
+
 def _cert(loop, method, status, reason, tau_star, tau_exact, constants, lyapunov, margins, t0, solve_time):
     return Certificate(method=method, status=status, reason=reason, loop=loop.to_dict(),
                        fingerprint=loop.fingerprint(), tau_star=tau_star,
@@ -45,34 +79,81 @@ def _cert(loop, method, status, reason, tau_star, tau_exact, constants, lyapunov
                        timings={"solve_s": float(solve_time), "total_s": time.perf_counter() - t0})
 
 
+def _hurwitz(acl: np.ndarray) -> bool:
+    """``A + BKC`` Hurwitz, decided on the balanced matrix (as :func:`hinf_norm` does)."""
+    t = balance_diagonal(acl)
+    return bool(np.max(np.linalg.eigvals(acl * (t[None, :] / t[:, None])).real) < 0)
+
+
+def _gamma_hinf(acl, be, ch) -> float | None:
+    """:func:`hinf_norm`, or None when it finds ``A + BKC`` not Hurwitz (infinite norm)."""
+    try:
+        return _numeric("hinf_norm", hinf_norm, acl, be, ch)
+    except ParameterError:
+        return None
+
+
 def _closed_form(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
     acl, be, ch, G = emulation_data(loop)
     args = (loop, "closed-form")
-    if np.max(np.linalg.eigvals(acl).real) >= 0:
+    if not _numeric("eigenvalues of A + BKC", _hurwitz, acl):
         return _cert(*args, CertificateStatus.NOT_CERTIFIED, "closed form: A + BKC is not Hurwitz (no finite gamma)",
                      None, tau_exact, {}, {}, (), t0, 0.0)
-    g_hinf = hinf_norm(acl, be, ch)
-    g_lmi, _ = bounded_real_gamma(acl, be, ch)
-    gamma = g_hinf * (1.0 + GAMMA_SLACK)
-    L = float(np.linalg.norm(G, 2)) * (1.0 + L_SLACK)
-    brl = certify_brl(acl, be, ch, gamma)
-    constants = {"gamma": gamma, "L": L, "lam": 0.0, "gamma_hinf": g_hinf, "gamma_lmi": g_lmi,
-                 "W": "|e|", "H": "|C (A + B K C) x|"}
-    margins = list(brl.margins) + [margin_of("L^2 I - (CBK)'(CBK) > 0", L**2 * np.eye(G.shape[1]) - G.T @ G)]
+    g_hinf = _gamma_hinf(acl, be, ch)
+    if g_hinf is None:
+        return _cert(*args, CertificateStatus.NOT_CERTIFIED, "closed form: A + BKC is not Hurwitz (no finite gamma)",
+                     None, tau_exact, {}, {}, (), t0, 0.0)
+    use_sdp = acl.shape[0] <= BRL_SDP_MAX_STATES
+    g_lmi = _numeric("bounded_real_gamma", bounded_real_gamma, acl, be, ch)[0] if use_sdp else None
+    sig = float(_numeric("numpy.linalg.norm(C B K, 2)", np.linalg.norm, G, 2))
+    if not (np.isfinite(g_hinf) and np.isfinite(sig)):
+        raise NumericalError(f"closed form: non-finite constant (gamma_hinf = {g_hinf!r}, ||CBK|| = {sig!r})")
+    for l_slack in L_SLACKS:
+        L = sig * (1.0 + l_slack)
+        l_margin = margin_of("L^2 I - (CBK)'(CBK) > 0", L**2 * np.eye(G.shape[1]) - G.T @ G)
+        if l_margin.ok:
+            break
+    solve_time, tried, source = 0.0, [], None
+    for g_slack in GAMMA_SLACKS:
+        gamma = g_hinf * (1.0 + g_slack)
+        tried.append(g_slack)
+        if use_sdp:
+            brl = _numeric("certify_brl (bounded-real LMI)", certify_brl, acl, be, ch, gamma)
+            solve_time += brl.solve_time
+            if brl.status is CertificateStatus.CERTIFIED:
+                source = "sdp"
+                break
+        ric = _numeric("riccati_brl (bounded-real Riccati equation)", riccati_brl, acl, be, ch, gamma)
+        if ric.status is CertificateStatus.CERTIFIED:
+            brl, source = ric, "riccati"
+            break
+        if not use_sdp:
+            brl = ric
+        else:
+            brl = replace(brl, reason=f"{brl.reason}; Riccati fallback: {ric.reason}")
+    constants = _finite_constants({"gamma": gamma, "L": L, "lam": 0.0, "gamma_hinf": g_hinf, "gamma_lmi": g_lmi,
+                                   "gamma_slack": g_slack, "L_slack": l_slack, "P_source": source, "W": "|e|",
+                                   "H": "|C (A + B K C) x|"})
+    margins = list(brl.margins) + [l_margin]
     lyap = {"P": brl.P.tolist()} if brl.P is not None else {}
     if brl.status is not CertificateStatus.CERTIFIED:
-        return _cert(*args, brl.status, brl.reason, None, tau_exact, constants, lyap, margins, t0, brl.solve_time)
-    if not margins[-1].ok:
-        return _cert(*args, CertificateStatus.NOT_CERTIFIED, "closed form: L bound margin fails", None, tau_exact,
-                     constants, lyap, margins, t0, brl.solve_time)
-    bound = closed_form_tau(gamma, L)
+        return _cert(*args, brl.status, f"{brl.reason} (gamma slacks tried: {', '.join(f'{x:g}' for x in tried)})",
+                     None, tau_exact, constants, lyap, margins, t0, solve_time)
+    if not l_margin.ok:
+        return _cert(*args, CertificateStatus.NOT_CERTIFIED,
+                     f"closed form: L bound margin fails (lambda_min {l_margin.value:.3e}, needs > "
+                     f"{l_margin.required:.3e})", None, tau_exact, constants, lyap, margins, t0, solve_time)
+    bound = _numeric("closed_form_tau", closed_form_tau, gamma, L)
+    if not np.isfinite(bound):
+        raise NumericalError(f"closed_form_tau: T(gamma={gamma!r}, L={L!r}) is not finite")
+    constants["T_bound"] = bound
     if tau is not None and tau > bound:
         return _cert(*args, CertificateStatus.NOT_CERTIFIED,
                      f"closed form: requested tau={tau:.6g} exceeds the bound T(gamma, L)={bound:.6g}",
-                     None, tau_exact, {**constants, "T_bound": bound}, lyap, margins, t0, brl.solve_time)
-    return _cert(*args, CertificateStatus.CERTIFIED, f"closed form: {brl.reason}; T(gamma, L) = {bound:.6g}",
-                 bound if tau is None else float(tau), tau_exact, {**constants, "T_bound": bound}, lyap, margins,
-                 t0, brl.solve_time)
+                     None, tau_exact, constants, lyap, margins, t0, solve_time)
+    slack = f" (gamma slack {g_slack:g})" if g_slack != GAMMA_SLACK else ""
+    return _cert(*args, CertificateStatus.CERTIFIED, f"closed form: {brl.reason}{slack}; T(gamma, L) = {bound:.6g}",
+                 bound if tau is None else float(tau), tau_exact, constants, lyap, margins, t0, solve_time)
 
 
 def _tight(loop: LinearLoop, tau, tau_exact, segments, timer, t0) -> Certificate:
@@ -83,15 +164,22 @@ def _tight(loop: LinearLoop, tau, tau_exact, segments, timer, t0) -> Certificate
                      "tight: A + BKC is not Hurwitz (periodic sampling unstable for every small period)",
                      None, tau_exact, constants, {}, (), t0, 0.0)
     if tau is not None:
-        sol = tight_feasible(loop, tau, segments, timer)
+        sol = _numeric("tight_feasible", tight_feasible, loop, tau, segments, timer)
         total = sol.solve_time
     else:
         if np.isfinite(tau_exact):
             tau_max = tau_exact
         else:       # periodic sampling never lost stability in the scan: bracket by the emulation bound
             acl, be, ch, G = emulation_data(loop)
-            tau_max = TAU_MAX_OVER_CLOSED_FORM * closed_form_tau(hinf_norm(acl, be, ch), float(np.linalg.norm(G, 2)))
-        sol, trace = tight_tau(loop, tau_max, segments, timer)
+            g = _gamma_hinf(acl, be, ch)
+            if g is None:
+                return _cert(*args, CertificateStatus.NOT_CERTIFIED, "tight: A + BKC is not Hurwitz", None,
+                             tau_exact, constants, {}, (), t0, 0.0)
+            tau_max = TAU_MAX_OVER_CLOSED_FORM * _numeric("closed_form_tau", closed_form_tau, g,
+                                                          float(np.linalg.norm(G, 2)))
+            if not (np.isfinite(tau_max) and tau_max > 0):
+                raise NumericalError(f"tight: no finite bisection bracket (10 T(gamma, L) = {tau_max!r})")
+        sol, trace = _numeric("tight_tau", tight_tau, loop, tau_max, segments, timer)
         total = sum(s.solve_time for s in trace)
         if sol is None:
             last = trace[-1]
@@ -127,6 +215,10 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
     Certificate
         Always returned; ``status`` says whether it certifies and ``reason`` why
         not.  Misuse (unknown method, bad tau) raises :class:`ParameterError`.
+        A numerical routine that fails on the (valid) loop -- an exception of
+        numpy / scipy linear algebra, a non-finite intermediate, a bisection that
+        does not close -- gives status ``NUMERICAL_ERROR`` with the routine named
+        in ``reason``; it is never raised.
 
     Examples
     --------
@@ -148,9 +240,14 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
     if tau is not None and not (np.isfinite(tau) and tau > 0):
         raise ParameterError(f"tau must be a finite number > 0 (or None to search); got {tau!r}")
     t0 = time.perf_counter()
-    tau_exact = exact_periodic_limit(loop)
-    if method == "closed-form":
-        cert = _closed_form(loop, tau, tau_exact, t0)
-    else:
-        cert = _tight(loop, tau, tau_exact, segments, timer, t0)
+    tau_exact = math.nan
+    try:
+        tau_exact = _numeric("exact_periodic_limit", exact_periodic_limit, loop)
+        if method == "closed-form":
+            cert = _closed_form(loop, tau, tau_exact, t0)
+        else:
+            cert = _tight(loop, tau, tau_exact, segments, timer, t0)
+    except NumericalError as exc:
+        cert = _cert(loop, method, CertificateStatus.NUMERICAL_ERROR, f"{method}: numerical error in {exc}", None,
+                     tau_exact, {}, {}, (), t0, 0.0)
     return cert

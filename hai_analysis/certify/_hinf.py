@@ -1,39 +1,165 @@
-"""H-infinity norm by Hamiltonian bisection (Boyd, Balakrishnan, Kabamba 1989)."""
+"""H-infinity norm by Hamiltonian bisection (Boyd, Balakrishnan, Kabamba 1989), scale-invariant.
+
+The norm is invariant under a state similarity (``A -> T^-1 A T``, ``B -> T^-1 B``, ``C -> C T``)
+and under time scaling (``A, B -> s A, s B``), and scales with ``|B| |C|``.  :func:`hinf_norm`
+uses all three: it balances ``A`` by a diagonal similarity (:func:`balance_diagonal`), divides ``A`` by its
+norm and ``B``, ``C`` by theirs, computes the norm of that normalised realisation and scales back.
+So the numbers it sees are of order one whatever the units of the loop.
+
+Bisection on ``g`` (normalised): ``g`` is below the norm iff ``H(g)`` has an eigenvalue on the
+imaginary axis.  The test is decided in two steps:
+
+1. *candidates*: eigenvalues with ``|Re l| <= IMAG_AXIS_TOL |l| + IMAG_AXIS_COND n eps ||H|| kappa(l)``
+   (``kappa`` = the eigenvalue's condition number, from the left and right eigenvectors), i.e.
+   relative to the eigenvalue's own magnitude and to how far rounding can move it;
+2. *confirmation*: ``sigma_max(G(j w))`` is evaluated at the candidates' frequencies and at the
+   midpoints between consecutive ones (Bruinsma–Steinbuch).  A value ``>= g`` proves ``g <= ||G||``
+   and is itself a lower bound (the bisection's lower end jumps to it); no confirmed candidate means
+   ``g`` is above the norm.
+
+The lower end is always a realised value ``sigma_max(G(j w))`` and the upper bracket starts at
+``HINF_BRACKET_FACTOR`` times a frequency-sweep estimate, so nothing can overflow; a bracket that still
+fails after ``HINF_MAX_DOUBLINGS`` doublings, or a bisection that does not converge, raises
+:class:`~hai_analysis.certify._status.NumericalError`.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import eig, matrix_balance
 
 from .._errors import ParameterError
+from ._status import NumericalError
 
-__all__ = ["hinf_norm"]
+__all__ = ["hinf_norm", "normalised_realisation", "sigma_max", "balance_diagonal"]
 
+#: Osborne sweeps refining matrix_balance's powers of two (stop earlier when no factor moves by BALANCE_TOL).
+BALANCE_SWEEPS = 50
+BALANCE_TOL = 1e-15
 #: Relative width at which the bisection stops.
 HINF_REL_TOL = 1e-10
-#: An eigenvalue with |Re| below this (relative to the Hamiltonian's norm) counts as imaginary.
-IMAG_AXIS_TOL = 1e-8
+#: A Hamiltonian eigenvalue with |Re| below this times its modulus is a candidate for the imaginary axis.
+IMAG_AXIS_TOL = 1e-6
+#: ... or with |Re| below this many times its first-order rounding perturbation ``n eps ||H|| kappa``.
+IMAG_AXIS_COND = 100.0
+#: Points of the log-spaced frequency sweep that gives the first lower bound.
+HINF_SWEEP_POINTS = 200
+#: The first upper bracket is this factor times the sweep's lower bound.
+HINF_BRACKET_FACTOR = 2.0
+#: The upper bracket is doubled at most this many times.
+HINF_MAX_DOUBLINGS = 60
+#: Hard cap on bisection iterations (the interval halves at least every iteration: ~35 are needed).
+HINF_MAX_ITER = 200
 
 
-def _has_imag_eig(A, B, C, D, g) -> bool:
+def balance_diagonal(M: np.ndarray) -> np.ndarray:
+    """Diagonal ``t`` with ``diag(t)^-1 M diag(t)`` balanced (equal off-diagonal row and column 2-norms).
+
+    Starts from :func:`scipy.linalg.matrix_balance` (powers of two) and refines it with Osborne sweeps
+    without the radix restriction.  For an irreducible ``M`` the balanced matrix is unique, so two
+    matrices related by **any** diagonal similarity (not only powers of two) give the same balanced
+    matrix up to rounding; for a reducible one the sweeps stop after ``BALANCE_SWEEPS``.
+    """
+    M = np.asarray(M, dtype=float)
+    n = M.shape[0]
+    if n == 0:
+        return np.ones(0)
+    _, (t, _) = matrix_balance(M, permute=False, separate=True)
+    t = np.asarray(t, dtype=float).copy()
+    Bal = M * (t[None, :] / t[:, None])
+    off = ~np.eye(n, dtype=bool)
+    for _ in range(BALANCE_SWEEPS):
+        worst = 0.0
+        for i in range(n):
+            c = np.linalg.norm(Bal[off[:, i], i])
+            r = np.linalg.norm(Bal[i, off[i, :]])
+            if c > 0 and r > 0 and np.isfinite(c) and np.isfinite(r):
+                f = np.sqrt(r / c)
+                Bal[i, :] /= f
+                Bal[:, i] *= f
+                t[i] *= f
+                worst = max(worst, abs(np.log(f)))
+        if worst < BALANCE_TOL:
+            break
+    return t / np.exp(np.mean(np.log(t)))
+
+
+def normalised_realisation(A, B, C):
+    """Balanced, normalised realisation: ``A = a T An T^-1``, ``B = b T Bn``, ``C = c Cn T^-1``.
+
+    ``T = diag(t)`` from :func:`balance_diagonal` (``T^-1 A T`` balanced), ``a`` the spectral
+    radius of ``A`` (the fastest mode: the time unit), ``b = ||T^-1 B||_2``, ``c = ||C T||_2`` (each
+    replaced by 1 when zero).  The spectral radius rather than ``||T^-1 A T||`` keeps the slowest modes
+    of a strongly non-normal ``A`` away from zero, which the strict bounded-real SDP needs.
+    Returns ``(t, a, b, c, An, Bn, Cn)``.  The transfer function is ``G(s) = (c b / a) Gn(s / a)``,
+    so ``||G||_inf = (c b / a) ||Gn||_inf``.
+    """
+    A, B, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C))
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C))):
+        raise NumericalError("normalised_realisation: non-finite state-space data")
+    t = balance_diagonal(A)
+    Ab = A * (t[None, :] / t[:, None])
+    Bb = B / t[:, None]
+    Cb = C * t[None, :]
+    a = float(np.max(np.abs(np.linalg.eigvals(Ab)))) if Ab.size else 0.0
+    b, c = (float(np.linalg.norm(M, 2)) if M.size else 0.0 for M in (Bb, Cb))
+    a, b, c = (v if v > 0 and np.isfinite(v) else 1.0 for v in (a, b, c))
+    return t, a, b, c, Ab / a, Bb / b, Cb / c
+
+
+def sigma_max(A, B, C, D, w) -> np.ndarray:
+    """``sigma_max(C (j w I - A)^-1 B + D)`` for each frequency in ``w`` (batched solves)."""
+    w = np.atleast_1d(np.asarray(w, dtype=float))
     n = A.shape[0]
-    m = B.shape[1]
-    R = g * g * np.eye(m) - D.T @ D
-    Ri = np.linalg.inv(R)
-    Ah = A + B @ Ri @ D.T @ C
-    H = np.block([
-        [Ah, B @ Ri @ B.T],
-        [-C.T @ (np.eye(C.shape[0]) + D @ Ri @ D.T) @ C, -Ah.T],
-    ])
-    ev = np.linalg.eigvals(H)
-    scale = max(1.0, np.linalg.norm(H, 2))
-    return bool(np.any(np.abs(ev.real) <= IMAG_AXIS_TOL * scale)) if n else False
+    M = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
+    G = C[None] @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (w.size,) + B.shape)) + D[None]
+    s = np.linalg.svd(G, compute_uv=False)[:, 0]
+    if not np.all(np.isfinite(s)):
+        raise NumericalError("hinf_norm: non-finite frequency response (sigma_max of C (jwI - A)^-1 B + D)")
+    return s
+
+
+class _Hamiltonian:
+    """Normalised data and the crossing test of the bisection."""
+
+    def __init__(self, A, B, C, D):
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.n, self.m, self.p = A.shape[0], B.shape[1], C.shape[0]
+
+    def matrix(self, g: float) -> np.ndarray:
+        """``diag(I, g I)^-1 H(g) diag(I, g I)``: similar to BBK's Hamiltonian, blocks of comparable size."""
+        A, B, C, D = self.A, self.B, self.C, self.D
+        R = g * g * np.eye(self.m) - D.T @ D
+        Ri = np.linalg.inv(R)
+        Ah = A + B @ Ri @ D.T @ C
+        return np.block([[Ah, g * (B @ Ri @ B.T)],
+                         [-(C.T @ (np.eye(self.p) + D @ Ri @ D.T) @ C) / g, -Ah.T]])
+
+    def crossing(self, g: float) -> float:
+        """Largest ``sigma_max`` at the confirmed candidate frequencies (0.0 when there is none)."""
+        H = self.matrix(g)
+        if not np.all(np.isfinite(H)):
+            raise NumericalError(f"hinf_norm: non-finite Hamiltonian at gamma = {g:.6g} (normalised)")
+        lam, vl, vr = eig(H, left=True, right=True)
+        if not np.all(np.isfinite(lam)):
+            raise NumericalError("hinf_norm: Hamiltonian eigenvalues are not finite")
+        s = np.abs(np.sum(vl.conj() * vr, axis=0)) / (np.linalg.norm(vl, axis=0) * np.linalg.norm(vr, axis=0))
+        kappa = 1.0 / np.maximum(s, np.finfo(float).tiny)
+        pert = IMAG_AXIS_COND * H.shape[0] * np.finfo(float).eps * np.linalg.norm(H, 2) * kappa
+        cand = np.abs(lam.real) <= IMAG_AXIS_TOL * np.abs(lam) + pert
+        if not np.any(cand):
+            return 0.0
+        w = np.sort(np.concatenate([lam[cand].imag, -lam[cand].imag]))
+        pts = np.unique(np.abs(np.concatenate([w, 0.5 * (w[1:] + w[:-1])])))
+        return float(np.max(sigma_max(self.A, self.B, self.C, self.D, pts)))
 
 
 def hinf_norm(A, B, C, D=None) -> float:
-    """H-infinity norm of ``(A, B, C, D)`` for Hurwitz ``A``.
+    """H-infinity norm of ``(A, B, C, D)`` for Hurwitz ``A`` (scale-invariant bisection).
 
-    Bisection on ``g``: ``g`` exceeds the norm iff the Hamiltonian
-    ``H(g)`` has no eigenvalue on the imaginary axis (``g > sigma_max(D)``).
+    Bisection on ``g``: ``g`` exceeds the norm iff the Hamiltonian ``H(g)`` has
+    no eigenvalue on the imaginary axis (``g > sigma_max(D)``); see the module
+    docstring for the balancing, the normalisation and the axis test.
 
     Parameters
     ----------
@@ -45,7 +171,15 @@ def hinf_norm(A, B, C, D=None) -> float:
     Returns
     -------
     float
-        Upper end of the final bisection interval (relative width ``HINF_REL_TOL``).
+        Upper end of the final bisection interval (relative width ``HINF_REL_TOL``); its lower end is a
+        realised ``sigma_max(G(j w))``.
+
+    Raises
+    ------
+    ParameterError
+        ``A`` is not Hurwitz (the norm is infinite, or undefined for poles on the axis): stabilise first.
+    NumericalError
+        A linear-algebra routine failed, a value is not finite, or the bracket / bisection did not close.
 
     Examples
     --------
@@ -53,27 +187,64 @@ def hinf_norm(A, B, C, D=None) -> float:
     >>> acl = np.array([[0., 1.], [-1., -1.]]); bk = np.array([[0., 0.], [1., -4.]])
     >>> round(hinf_norm(acl, bk, acl), 5)
     7.25616
+    >>> s = 1e8   # time scaling leaves the norm unchanged
+    >>> round(hinf_norm(s * acl, s * bk, acl), 5)
+    7.25616
     """
     A, B, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C))
     D = np.zeros((C.shape[0], B.shape[1])) if D is None else np.atleast_2d(np.asarray(D, dtype=float))
-    if np.max(np.linalg.eigvals(A).real) >= 0:
+    try:
+        return _hinf(A, B, C, D)
+    except np.linalg.LinAlgError as exc:
+        raise NumericalError(f"hinf_norm: linear algebra failed ({exc})") from None
+
+
+def _hinf(A, B, C, D) -> float:
+    t, a, b, c, An, Bn, Cn = normalised_realisation(A, B, C)
+    if not np.all(np.isfinite(D)):
+        raise NumericalError("hinf_norm: non-finite feedthrough D")
+    scale = c * b / a
+    Dn = D / scale
+    ev = np.linalg.eigvals(An) if An.size else np.zeros(0)
+    if ev.size and np.max(ev.real) >= 0:
         raise ParameterError("hinf_norm needs a Hurwitz A (the norm is infinite otherwise); stabilise the loop first")
-    sig_d = np.linalg.norm(D, 2) if D.size else 0.0
-    # lower bound: largest singular value at a few frequencies (incl. 0 and the poles' moduli)
-    freqs = np.concatenate([[0.0], np.abs(np.linalg.eigvals(A))])
-    lo = sig_d
-    for w in freqs:
-        G = C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B) + D
-        lo = max(lo, np.linalg.norm(G, 2))
+    sig_d = float(np.linalg.norm(Dn, 2)) if Dn.size else 0.0
+    if An.shape[0] == 0 or not np.any(Bn) or not np.any(Cn):
+        return sig_d * scale
+    # lower bound: a log-spaced sweep over the range of the poles' moduli, plus 0 and the poles themselves
+    mod = np.abs(ev)
+    grid = np.logspace(np.log10(mod.min()) - 2.0, np.log10(mod.max()) + 1.0, HINF_SWEEP_POINTS)
+    freqs = np.concatenate([[0.0], grid, mod, np.abs(ev.imag)])
+    ham = _Hamiltonian(An, Bn, Cn, Dn)
+    lo = max(sig_d, float(np.max(sigma_max(An, Bn, Cn, Dn, freqs))))
     if lo == 0.0:
         return 0.0
-    hi = 2.0 * lo
-    while _has_imag_eig(A, B, C, D, hi):
-        lo, hi = hi, 2.0 * hi
-    while hi - lo > HINF_REL_TOL * hi:
+    hi = HINF_BRACKET_FACTOR * lo
+    for _ in range(HINF_MAX_DOUBLINGS):
+        found = ham.crossing(hi)
+        if found < hi:
+            break
+        lo = found
+        hi = 2.0 * lo
+    else:
+        raise NumericalError(f"hinf_norm: no upper bracket after {HINF_MAX_DOUBLINGS} doublings of the "
+                             f"sweep estimate (normalised gamma {hi:.3e})")
+    for _ in range(HINF_MAX_ITER):
+        if hi - lo <= HINF_REL_TOL * hi:
+            break
         mid = 0.5 * (lo + hi)
-        if _has_imag_eig(A, B, C, D, mid):
-            lo = mid
+        found = ham.crossing(mid)
+        if found >= mid:
+            lo = found
+            if lo >= hi:          # the confirmation exceeded a bracket thought crossing-free: widen and retest
+                hi = lo * (1.0 + 4.0 * HINF_REL_TOL)
+                if ham.crossing(hi) >= hi:
+                    raise NumericalError("hinf_norm: inconsistent imaginary-axis tests (bracket reopened)")
         else:
             hi = mid
-    return float(hi)
+    else:
+        raise NumericalError(f"hinf_norm: bisection did not converge in {HINF_MAX_ITER} iterations")
+    out = hi * scale
+    if not np.isfinite(out):
+        raise NumericalError("hinf_norm: the result is not finite")
+    return float(out)

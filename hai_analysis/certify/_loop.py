@@ -119,11 +119,12 @@ class LinearLoop:
 
     # --- construction from data -------------------------------------------------------------
     @classmethod
-    def from_dict(cls, data: dict) -> "LinearLoop":
+    def from_dict(cls, data: dict, *, max_dim: int | None = None) -> "LinearLoop":
         """Build from a mapping with keys ``A``, ``B``, ``K`` and optional ``C``, ``name`` (data of a loop file).
 
-        Entries must be numbers (a string such as ``"0"`` or a boolean is refused, not coerced) and no
-        matrix may have more than :data:`MAX_FILE_DIM` rows or columns; both are checked before any work.
+        Entries must be numbers (a string such as ``"0"`` or a boolean is refused, not coerced).  With
+        ``max_dim`` (loop files: :data:`MAX_FILE_DIM`) no matrix may have more rows or columns; checked
+        before any work.  A certificate's own loop is read without the limit.
 
         Raises
         ------
@@ -142,7 +143,7 @@ class LinearLoop:
         if not isinstance(name, str):
             raise ParameterError(f"'name' is the {type(name).__name__} {name!r}; write it as a string, e.g. "
                                  'name = "my loop"')
-        mats = {k: _matrix(data[k], k, MAX_FILE_DIM) for k in ("A", "B", "K", "C") if data.get(k) is not None}
+        mats = {k: _matrix(data[k], k, max_dim) for k in ("A", "B", "K", "C") if data.get(k) is not None}
         return cls(mats["A"], mats["B"], mats["K"], mats.get("C"), name)
 
     @classmethod
@@ -167,7 +168,7 @@ class LinearLoop:
         """
         data = load_data(path, expected=LOOP_FILE)
         try:
-            return cls.from_dict(data)
+            return cls.from_dict(data, max_dim=MAX_FILE_DIM)
         except (ParameterError, ModelDimensionError) as exc:
             raise type(exc)(f"{path}: {exc}") from None
 

@@ -12,12 +12,22 @@ import cvxpy.settings as cps
 import numpy as np
 
 __all__ = ["CertificateStatus", "SolveOutcome", "solve_problem", "CVXPY_STATUS_TABLE", "Margin", "margin_of",
-           "solver_record"]
+           "solver_record", "NumericalError"]
 
 #: Solver used for every SDP of the certificate engine.
 SDP_SOLVER = "CLARABEL"
-#: A recomputed LMI margin must exceed this, relative to max(1, ||M||_2) of the asserted matrix.
+#: A recomputed LMI margin must exceed this, relative to ||M||_2 of the asserted matrix (no absolute floor:
+#: the test is invariant under scaling ``M -> c M``; eigvalsh's backward error is ~n eps ||M||, far below).
 LMI_SAFETY_REL = 1e-9
+
+
+class NumericalError(ArithmeticError):
+    """A numerical routine (linear algebra, a bisection, an ODE) failed or produced a non-finite value.
+
+    Not a :class:`~hai_analysis._errors.HaiError` nor a ``ValueError`` on purpose: it is an internal
+    failure on valid input, never "bad input".  :func:`~hai_analysis.certify.certify_linear` turns it
+    into a certificate with status :attr:`CertificateStatus.NUMERICAL_ERROR`.
+    """
 
 
 class CertificateStatus(enum.Enum):
@@ -31,12 +41,17 @@ class CertificateStatus(enum.Enum):
         The solver stopped with an inaccurate answer; never a certificate.
     SOLVER_ERROR
         The solver failed or returned a status not in the table.
+    NUMERICAL_ERROR
+        A numerical routine outside the SDP solver (H-infinity norm, eigen/linear solves, expm, the phi
+        ODE) raised or produced a non-finite value on a valid loop; an internal error, never a certificate
+        and never "bad input" (``reason`` names the routine).
     """
 
     CERTIFIED = "certified"
     NOT_CERTIFIED = "not_certified"
     SOLVER_INACCURATE = "solver_inaccurate"
     SOLVER_ERROR = "solver_error"
+    NUMERICAL_ERROR = "numerical_error"
 
 
 #: Every cvxpy status mapped explicitly; ``optimal`` only means "candidate" (margins decide).
@@ -93,9 +108,11 @@ def solve_problem(problem: cp.Problem, block: str) -> SolveOutcome:
 class Margin:
     """Recomputed margin of one asserted inequality ``M > 0`` (``M`` stated positive side).
 
-    ``value`` is ``lambda_min(M)``; the inequality is accepted when
-    ``value > required``.  ``strict=False`` marks a non-strict claim
-    ``M >= 0`` whose ``required`` is 0 (exactly zero blocks by construction).
+    ``value`` is ``lambda_min`` of ``M`` or of its exact power-of-two Jacobi
+    equilibration ``D M D`` (see :func:`margin_of`), and ``required`` the
+    safety margin for that same matrix; the inequality is accepted when
+    ``value > required``.  With ``rel = 0`` (``required = 0``) this is the
+    plain claim ``lambda_min > 0``.
     """
 
     name: str
@@ -112,10 +129,49 @@ class Margin:
         return {"name": self.name, "value": self.value, "required": self.required}
 
 
+def _pow2_jacobi(S: np.ndarray) -> np.ndarray | None:
+    """``d`` (powers of two) with ``d_i ~ 1/sqrt(S_ii)``, or None if a diagonal entry is not positive."""
+    diag = np.diag(S)
+    if diag.size == 0 or not np.all(diag > 0):
+        return None
+    exps = -np.round(0.5 * np.log2(diag)).astype(int)
+    return np.ldexp(1.0, exps)
+
+
 def margin_of(name: str, M: np.ndarray, rel: float = LMI_SAFETY_REL) -> Margin:
-    """Margin of the claim ``M > 0`` (symmetrised) with the safety margin ``rel * max(1, ||M||)``."""
-    S = 0.5 * (M + M.T)
-    return Margin(name, float(np.linalg.eigvalsh(S)[0]), rel * max(1.0, float(np.linalg.norm(S, 2))))
+    """Margin of the claim ``M > 0`` (symmetrised ``S``), scale-aware and sound in floating point.
+
+    Two tests, each sound on its own (``eigvalsh`` is backward stable, its error is about
+    ``n eps ||X||``, far below ``rel ||X||``):
+
+    * plain: ``lambda_min(S) > rel ||S||_2``;
+    * equilibrated: ``E = D S D`` with ``D`` the diagonal of powers of two closest to
+      ``diag(S)^(-1/2)`` (so ``E`` is formed **exactly**, and ``E > 0`` iff ``S > 0``):
+      ``lambda_min(E) > rel ||E||_2``.
+
+    The test with the larger relative margin is reported.  The equilibrated one makes the check
+    invariant under a diagonal change of coordinates (``S -> T' S T``), which is what a badly scaled loop
+    needs: its Lyapunov matrices in the loop's own coordinates have condition numbers far beyond
+    ``1/rel`` although they are well conditioned in balanced coordinates.  No absolute floor: scaling
+    ``M`` by any ``c > 0`` does not change the outcome.  A non-finite ``M`` gives ``value = -inf``.
+    """
+    S = 0.5 * (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T)
+    if S.size == 0:
+        return Margin(name, 0.0, 0.0)
+    if not np.all(np.isfinite(S)):
+        return Margin(name, float("-inf"), 0.0)
+    value = float(np.linalg.eigvalsh(S)[0])
+    norm = float(np.linalg.norm(S, 2))
+    best = Margin(name, value, rel * norm)
+    d = _pow2_jacobi(S)
+    if d is not None and norm > 0:
+        E = S * d[:, None] * d[None, :]
+        if np.all(np.isfinite(E)):
+            e_norm = float(np.linalg.norm(E, 2))
+            e_value = float(np.linalg.eigvalsh(E)[0])
+            if e_norm > 0 and e_value / e_norm > value / norm:
+                best = Margin(name, e_value, rel * e_norm)
+    return best
 
 
 def solver_record() -> dict:

@@ -19,7 +19,8 @@ __all__ = ["closed_form_tau", "phi_ode_tau"]
 
 #: |gamma/L - 1| below this is treated as the case gamma = L.
 EQUAL_CASE_TOL = 1e-12
-#: Tolerances of the phi-ODE integration.
+#: Tolerances of the phi-ODE integration (time normalised by gamma + L; the absolute one is scaled by
+#: gamma / (gamma + L), the slowest speed of psi and phi near 0).
 ODE_RTOL = 1e-11
 ODE_ATOL = 1e-13
 
@@ -69,11 +70,18 @@ def closed_form_tau(gamma: float, L: float, lam: float = 0.0) -> float:
     ratio = gamma / L
     if abs(ratio - 1.0) <= EQUAL_CASE_TOL:
         return (1.0 - lam) / ((1.0 + lam) * L)
-    r = math.sqrt(abs(ratio**2 - 1.0))
+    if ratio > 1.0:      # r = sqrt(ratio^2 - 1) written so that it cannot overflow; L r = gamma sqrt(1 - 1/ratio^2)
+        q = math.sqrt((1.0 - 1.0 / ratio) * (1.0 + 1.0 / ratio))
+        r, Lr = ratio * q, gamma * q
+    else:
+        r = math.sqrt((1.0 - ratio) * (1.0 + ratio))
+        Lr = L * r
+    if lam == 0.0:       # arg = r; artanh(r) = ln((1 + r) / ratio) = ln(1 + r) - ln(gamma) + ln(L), exactly
+        return (math.atan(r) if ratio > 1.0 else math.log1p(r) - math.log(gamma) + math.log(L)) / Lr
     arg = r * (1.0 - lam) / (2.0 * (lam / (1.0 + lam)) * (ratio - 1.0) + 1.0 + lam)
     if ratio > 1.0:
-        return math.atan(arg) / (L * r)
-    return math.atanh(arg) / (L * r)
+        return math.atan(arg) / Lr
+    return math.atanh(arg) / Lr
 
 
 def phi_ode_tau(gamma: float, L: float, lam: float = 0.0) -> float:
@@ -84,7 +92,9 @@ def phi_ode_tau(gamma: float, L: float, lam: float = 0.0) -> float:
     ``psi' = gamma psi^2 + 2 L psi + gamma`` from ``psi = lam`` to 1; the second
     half, ``phi`` from 1 down to ``lam``, obeys ``-phi' = gamma phi^2 + 2 L phi
     + gamma``.  Both are integrated (RK45 with a terminal event), not assumed
-    equal.
+    equal.  Time is normalised by ``gamma + L`` (the ODEs are integrated for
+    ``gamma / (gamma + L)``, ``L / (gamma + L)`` and the time scaled back), so
+    the tolerances are relative whatever the units of the loop.
 
     Examples
     --------
@@ -94,6 +104,11 @@ def phi_ode_tau(gamma: float, L: float, lam: float = 0.0) -> float:
     _check(gamma, L, lam)
     if gamma == 0.0 and lam == 0.0:
         return math.inf
+    k = gamma + L                     # 0 only for gamma = L = 0 (lam > 0): nothing grows, the bound is inf
+    if k == 0.0:
+        return math.inf
+    gamma, L = gamma / k, L / k
+    atol = ODE_ATOL * gamma           # psi, phi move at speed >= gamma near 0: keeps the end-time error relative
 
     def run(rhs, start: float, target: float, sign: float) -> float:
         def hit(_t, y):
@@ -101,7 +116,7 @@ def phi_ode_tau(gamma: float, L: float, lam: float = 0.0) -> float:
         hit.terminal = True
         t_max = 1.0
         while True:
-            sol = solve_ivp(rhs, (0.0, t_max), [start], events=hit, rtol=ODE_RTOL, atol=ODE_ATOL)
+            sol = solve_ivp(rhs, (0.0, t_max), [start], events=hit, rtol=ODE_RTOL, atol=atol)
             if sol.t_events[0].size:
                 return float(sol.t_events[0][0])
             t_max *= 10.0
@@ -113,4 +128,4 @@ def phi_ode_tau(gamma: float, L: float, lam: float = 0.0) -> float:
 
     first = run(lambda _t, y: [g(y[0])], lam, 1.0, 1.0)          # psi: lam -> 1
     second = run(lambda _t, y: [-g(y[0])], 1.0, lam, -1.0)        # phi: 1 -> lam
-    return first + second
+    return (first + second) / k

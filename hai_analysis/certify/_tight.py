@@ -42,11 +42,11 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from scipy.linalg import matrix_balance
 
 from .._errors import ParameterError
+from ._hinf import balance_diagonal
 from ._loop import LinearLoop
-from ._status import CertificateStatus, Margin, margin_of, solve_problem
+from ._status import CertificateStatus, Margin, NumericalError, margin_of, solve_problem
 
 __all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "TIMERS"]
 
@@ -94,17 +94,29 @@ def tight_margins(loop: LinearLoop, P, tau: float, timer: str = "elapsed") -> tu
 
 
 class _TightProblem:
-    """The SDP for one loop and grid, with ``tau`` as a cvxpy Parameter (compiled once)."""
+    """The SDP for one loop and grid, with ``tau`` as a cvxpy Parameter (compiled once).
+
+    Solved in balanced, time-normalised coordinates: ``xi = T xi~`` with ``T = diag(t)``
+    (:func:`~hai_analysis.certify._hinf.balance_diagonal` of ``F``), ``F~ = T^-1 F T``, and time measured in units of
+    ``1/omega``, ``omega = ||F~||_2`` (the parameter is ``tau omega``).  The flow LMI asks
+    ``dP/deta + F'P + PF <= -omega I`` (``-I`` in normalised time), so the SDP is the same for
+    ``A, B -> s A, s B`` up to rounding and its ``tau`` scales by ``1/s``.  ``P_k = T^-T P~_k T^-1``
+    is mapped back and every margin is recomputed in the loop's own coordinates.
+    """
 
     def __init__(self, loop: LinearLoop, segments: int, timer: str):
         F, J = loop.flow_matrix(), loop.jump_matrix()
-        _, (scale, _) = matrix_balance(F, permute=False, separate=True)
-        self.T = np.diag(scale)
-        Ti = np.diag(1.0 / scale)
-        Fb = Ti @ F @ self.T
+        if not np.all(np.isfinite(F)):
+            raise NumericalError("tight method: the flow matrix F is not finite")
+        scale = balance_diagonal(F)
+        self.t = scale
+        Fb = F * (scale[None, :] / scale[:, None])          # T^-1 F T
+        omega = float(np.linalg.norm(Fb, 2))
+        self.omega = omega if np.isfinite(omega) and omega > 0 else 1.0
+        Fn = Fb / self.omega
         d, n = F.shape[0], loop.n_states
         eye = np.eye(d)
-        self.tau = cp.Parameter(nonneg=True, value=1.0)
+        self.tau_n = cp.Parameter(nonneg=True, value=1.0)   # tau * omega
         self.P = [cp.Variable((d, d), symmetric=True) for _ in range(segments + 1)]
         s = cp.Variable()
         cons = [self.P[0][:n, n:] == 0]
@@ -114,8 +126,8 @@ class _TightProblem:
         for k in range(segments):
             dPs = segments * (self.P[k + 1] - self.P[k])           # dP/ds with s = eta/tau
             for Q in (self.P[k], self.P[k + 1]):
-                M = sign * dPs + self.tau * (Fb.T @ Q + Q @ Fb)
-                cons.append(0.5 * (M + M.T) << -self.tau * eye)   # i.e. dP/deta + F'P + PF <= -I
+                M = sign * dPs + self.tau_n * (Fn.T @ Q + Q @ Fn)
+                cons.append(0.5 * (M + M.T) << -self.tau_n * eye)   # i.e. dP/deta + F'P + PF <= -omega I
         for k in range(1, segments + 1):
             jm = self.P[k] - J.T @ self.P[0] @ J if timer == "elapsed" else self.P[0] - J.T @ self.P[k] @ J
             cons.append(0.5 * (jm + jm.T) >> JUMP_MARGIN * (k / segments) * self.P[k])
@@ -123,15 +135,18 @@ class _TightProblem:
         self.loop, self.timer = loop, timer
 
     def solve(self, tau: float) -> TightSolution:
-        self.tau.value = float(tau)
+        self.tau_n.value = float(tau) * self.omega
         out = solve_problem(self.problem, f"tight method (timer={self.timer}, tau={tau:.6g})")
         if out.status is not CertificateStatus.CERTIFIED:
             return TightSolution(out.status, out.reason, tau, None, (), out.solve_time)
-        Ti = np.linalg.inv(self.T)
+        ti = 1.0 / self.t
         P = []
         for var in self.P:
-            Pk = Ti.T @ (0.5 * (var.value + var.value.T)) @ Ti
+            Pk = 0.5 * (var.value + var.value.T) * ti[:, None] * ti[None, :]     # T^-T P~ T^-1
             P.append(0.5 * (Pk + Pk.T))
+        if not all(np.all(np.isfinite(Pk)) for Pk in P):
+            return TightSolution(CertificateStatus.NUMERICAL_ERROR, "tight method: P mapped back to the loop's "
+                                 "coordinates is not finite", tau, None, (), out.solve_time)
         n = self.loop.n_states
         P[0][:n, n:] = 0.0          # structural zero block of P(0), exact by construction
         P[0][n:, :n] = 0.0

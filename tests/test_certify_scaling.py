@@ -1,0 +1,263 @@
+"""Issue 8: numerics of the linear-loop methods that do not depend on scale.
+
+Corpus of badly scaled loops (each certified by both methods, re-verified, and below the exact
+periodic limit):
+
+* ``stiff``: ``A = [[-1, 1e8], [0, -2]]``, ``B = [0; 1]``, ``K = [0, -5]`` (state feedback).  ``A`` is
+  already Hurwitz; ``u = -5 x2`` closes a scalar loop ``x2' = -2 x2 - 5 x2(t_k)`` whose periodic limit
+  is ``ln(7/3)/2`` (the ZOH map ``3.5 e^{-2h} - 2.5`` reaches -1), while ``x2`` drives ``x1`` with gain
+  1e8: balancing must absorb a coupling of 1e8.
+* Tabuada's loop (``A = [[0, 1], [-2, 3]]``, ``B = [0; 1]``, ``K = [1, -4]``) time-scaled
+  ``A, B -> s A, s B`` by ``s = 1e8, 1e-8`` (tau* and the periodic limit scale by ``1/s``) and by
+  ``s = 0.1, 0.2`` (``||CBK|| = 0.41`` and ``0.82``: the issue's "scaled by 0.1 fails while 0.2 certifies
+  at 0.809 s").  The other reading, ``K -> 0.1 K`` (equivalently ``BK -> 0.1 BK``), makes ``A + BK``
+  unstable (eigenvalues 1.3 +- 0.46j): no sound method may certify it, and it is checked to be refused.
+* Tabuada's loop in the coordinates ``x = T x~``, ``T = diag(1, 1e6)``: ``(T^-1 A T, T^-1 B, K, C T)``
+  (the same sampled signal ``y = C x``, so both methods must give the same tau*).
+* A seeded 30-state LQR loop, :func:`random_loop` with 8 inputs (``default_rng(0)``): closed form only;
+  the tight method's SDP on 60 x 60 matrices is far too large for the suite (``test_big_loop_closed_form``).
+
+Every assertion states its tolerance.  No timing assertions.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
+
+from hai_analysis._cli_common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NEGATIVE
+from hai_analysis._errors import HaiError, ParameterError
+from hai_analysis.certify import (SCHEMA_PATH, Certificate, CertificateStatus, LinearLoop, certify_linear,
+                                  classic_loops, emulation_data, exact_periodic_limit, hinf_norm, linear_corpus,
+                                  phi_ode_tau, closed_form_tau, random_loop, verify)
+from hai_analysis.certify._status import NumericalError, margin_of
+
+TAB = classic_loops()["tabuada2007"]
+METHODS = ("closed-form", "tight")
+#: Relative agreement of tau* across scalings and similarities (both methods).
+TAU_REL = 1e-6
+#: Relative agreement of hinf_norm with the independent frequency sweep.
+HINF_REL = 1e-8
+
+
+def time_scaled(loop: LinearLoop, s: float) -> LinearLoop:
+    return LinearLoop(s * loop.A, s * loop.B, loop.K, loop.C, name=f"{loop.name}-t{s:g}")
+
+
+def similar(loop: LinearLoop, t_diag) -> LinearLoop:
+    T = np.diag(t_diag)
+    Ti = np.diag(1.0 / np.asarray(t_diag, dtype=float))
+    return LinearLoop(Ti @ loop.A @ T, Ti @ loop.B, loop.K, loop.C @ T, name=f"{loop.name}-similar")
+
+
+STIFF = LinearLoop([[-1.0, 1e8], [0.0, -2.0]], [[0.0], [1.0]], [[0.0, -5.0]], name="stiff-1e8")
+SMALL = {
+    "stiff": STIFF,
+    "tab-t1e8": time_scaled(TAB, 1e8),
+    "tab-t1e-8": time_scaled(TAB, 1e-8),
+    "tab-t0.1": time_scaled(TAB, 0.1),
+    "tab-t0.2": time_scaled(TAB, 0.2),
+    "tab-similar": similar(TAB, [1.0, 1e6]),
+}
+BIG = random_loop(np.random.default_rng(0), 30, 8, name="lqr-30")
+
+_CACHE: dict = {}
+
+
+def cert(name: str, method: str):
+    """Certificates computed once per (loop, method) for the whole module."""
+    key = (name, method)
+    if key not in _CACHE:
+        loop = TAB if name == "tab" else BIG if name == "big" else SMALL[name]
+        _CACHE[key] = certify_linear(loop, method)
+    return _CACHE[key]
+
+
+def _loop(name):
+    return TAB if name == "tab" else BIG if name == "big" else SMALL[name]
+
+
+# --- the independent H-infinity cross-check ------------------------------------------------------------
+
+def _sigma(A, B, C, w):
+    n = A.shape[0]
+    out = []
+    for chunk in np.array_split(np.atleast_1d(w), max(1, len(np.atleast_1d(w)) // 400)):
+        M = 1j * chunk[:, None, None] * np.eye(n)[None] - A[None]
+        G = C[None] @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (chunk.size,) + B.shape))
+        out.append(np.linalg.svd(G, compute_uv=False)[:, 0])
+    return np.concatenate(out)
+
+
+def sweep_hinf(A, B, C, points: int = 3000, refine: int = 3) -> float:
+    """Dense log-spaced sweep of sigma_max(C (jwI - A)^-1 B) in the loop's own coordinates, then a bounded
+    scalar maximisation (Brent, in log w) around each of the best ``refine`` local maxima of the grid."""
+    lam = np.linalg.eigvals(A)
+    mod = np.abs(lam)
+    w = np.unique(np.concatenate([[0.0], np.logspace(np.log10(mod.min()) - 3, np.log10(mod.max()) + 3, points),
+                                  mod, np.abs(lam.imag)]))
+    vals = _sigma(A, B, C, w)
+    best = float(vals.max())
+    peaks = [i for i in range(1, len(w) - 1) if vals[i] >= vals[i - 1] and vals[i] >= vals[i + 1]]
+    for i in sorted(peaks, key=lambda k: -vals[k])[:refine]:
+        res = minimize_scalar(lambda lw: -_sigma(A, B, C, np.exp(lw))[0],
+                              bounds=(math.log(w[i - 1]) if w[i - 1] > 0 else math.log(w[i]) - 30.0,
+                                      math.log(w[i + 1])), method="bounded", options={"xatol": 1e-12})
+        best = max(best, -float(res.fun))
+    return best
+
+
+HINF_LOOPS = [*SMALL.values(), TAB, BIG, *linear_corpus(50)]
+
+
+@pytest.mark.parametrize("loop", HINF_LOOPS, ids=lambda lp: lp.name)
+def test_hinf_agrees_with_frequency_sweep(loop):
+    acl, be, ch, _ = emulation_data(loop)
+    h = hinf_norm(acl, be, ch)
+    s = sweep_hinf(acl, be, ch)
+    # the sweep is a realised value (a lower bound); hinf_norm returns the upper end of its bracket
+    assert s <= h * (1 + 1e-12)
+    assert (h - s) / s < HINF_REL
+
+
+def test_hinf_of_the_issue_example_and_its_invariances():
+    A = np.array([[-1.0, 1e8], [0.0, -2.0]])
+    B, C = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]])
+    # G(s) = 1e8 / ((s + 1)(s + 2)): peak at w = 0, 5e7 (relative 1e-9)
+    assert hinf_norm(A, B, C) == pytest.approx(5e7, rel=1e-9)
+    acl, be, ch, _ = emulation_data(TAB)
+    ref = hinf_norm(acl, be, ch)
+    assert ref == pytest.approx(7.25616, abs=1e-4)
+    for s in (1e8, 1e-8, 0.1):            # time scaling: A, B -> s A, s B
+        assert hinf_norm(s * acl, s * be, ch) == pytest.approx(ref, rel=1e-9)
+    for k in (1e-12, 1e12):               # amplitude: the norm scales with |B|
+        assert hinf_norm(acl, k * be, ch) == pytest.approx(k * ref, rel=1e-9)
+    T = np.diag([1.0, 1e6])
+    Ti = np.diag([1.0, 1e-6])
+    assert hinf_norm(Ti @ acl @ T, Ti @ be, ch @ T) == pytest.approx(ref, rel=1e-9)
+
+
+def test_hinf_errors_are_not_bad_input():
+    with pytest.raises(ParameterError, match="Hurwitz"):        # not Hurwitz: misuse, as before
+        hinf_norm([[1.0]], [[1.0]], [[1.0]])
+    with pytest.raises(NumericalError):
+        hinf_norm([[-1.0, np.inf], [0.0, -2.0]], [[0.0], [1.0]], [[1.0, 0.0]])
+    assert not issubclass(NumericalError, (HaiError, ValueError))
+
+
+# --- the corpus: both methods, verification, soundness ---------------------------------------------------
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("name", list(SMALL))
+def test_badly_scaled_loops_certify_and_verify(name, method):
+    loop = SMALL[name]
+    c = cert(name, method)
+    assert c.status is CertificateStatus.CERTIFIED, c.reason
+    report = verify(c, loop)
+    assert report.accepted, report.message()
+    assert c.tau_star <= exact_periodic_limit(loop)
+
+
+def test_stiff_loop_periodic_limit_is_the_scalar_loop():
+    # x2' = -2 x2 - 5 x2(t_k): the ZOH map 3.5 e^{-2h} - 2.5 reaches -1 at h = ln(7/3)/2 (relative 1e-9)
+    assert exact_periodic_limit(STIFF) == pytest.approx(math.log(7.0 / 3.0) / 2.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("s,name", [(1e8, "tab-t1e8"), (1e-8, "tab-t1e-8"), (0.1, "tab-t0.1"), (0.2, "tab-t0.2")])
+def test_time_scaling_scales_tau(s, name, method):
+    assert s * exact_periodic_limit(SMALL[name]) == pytest.approx(exact_periodic_limit(TAB), rel=1e-9)
+    assert s * cert(name, method).tau_star == pytest.approx(cert("tab", method).tau_star, rel=TAU_REL)
+
+
+def test_issue_numbers_time_scaled_by_0_1_and_0_2():
+    # 0.2 certified at 0.809 s before the change; 0.1 failed on the L margin (||CBK|| = 0.41 < 0.7)
+    assert cert("tab-t0.2", "closed-form").tau_star == pytest.approx(0.80929, abs=1e-4)
+    c = cert("tab-t0.1", "closed-form")
+    assert c.certified and c.tau_star == pytest.approx(1.61859, abs=1e-4)
+    lm = [m for m in c.margins if m.name.startswith("L^2")][0]
+    assert lm.ok
+
+
+def test_gain_scaled_by_0_1_is_unstable_and_refused():
+    # the other reading of "scaled by 0.1": K -> 0.1 K (= BK -> 0.1 BK) destabilises A + BK
+    loop = LinearLoop(TAB.A, TAB.B, 0.1 * TAB.K)
+    assert np.max(np.linalg.eigvals(loop.closed_loop_matrix).real) > 0
+    for method in METHODS:
+        c = certify_linear(loop, method)
+        assert c.status is CertificateStatus.NOT_CERTIFIED and "Hurwitz" in c.reason
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_similarity_keeps_tau(method):
+    assert cert("tab-similar", method).tau_star == pytest.approx(cert("tab", method).tau_star, rel=TAU_REL)
+
+
+def test_check_values_unchanged():
+    c = cert("tab", "closed-form")
+    assert abs(c.constants["gamma"] - 7.25616) < 1e-4 and abs(c.constants["L"] - 4.12311) < 1e-4
+    assert abs(c.tau_star - 0.16186) < 1e-4 and c.constants["gamma_slack"] == 1e-5
+    assert abs(cert("tab", "tight").tau_star - 0.3753) < 1e-4
+
+
+def test_big_loop_closed_form():
+    """30 states, 8 inputs.  The tight method is not run: a single SDP of its bisection (13 matrices of
+    60 x 60, tau = periodic limit / 4) had not finished after 9.5 minutes at 19.8 GB resident (2 cores,
+    stopped by hand); the bisection needs ten of them."""
+    c = cert("big", "closed-form")
+    assert c.status is CertificateStatus.CERTIFIED, c.reason
+    report = verify(c, BIG)
+    assert report.accepted, report.message()
+    assert 0 < c.tau_star < exact_periodic_limit(BIG)
+    assert c.constants["gamma"] >= c.constants["gamma_hinf"]
+
+
+# --- scale-free margins and the phi ODE ----------------------------------------------------------------
+
+def test_margins_are_scale_free():
+    M = np.array([[2.0, 1.0], [1.0, 3.0]])
+    for c in (1e-15, 1e-8, 1.0, 1e8, 1e15):
+        assert margin_of("m", c * M).ok
+    D = np.diag([1.0, 1e-9])              # a diagonal change of coordinates: cond(D M D) ~ 1e18
+    assert margin_of("m", D @ M @ D).ok
+    assert not margin_of("m", D @ np.array([[1.0, 2.0], [2.0, 1.0]]) @ D).ok     # indefinite stays refused
+    G = np.array([[0.04]])                # ||CBK|| far below 0.7: L = ||G|| (1 + 1e-9) holds
+    L = 0.04 * (1 + 1e-9)
+    assert margin_of("L", L**2 * np.eye(1) - G.T @ G).ok
+
+
+@pytest.mark.parametrize("s", [1e-8, 1e8])
+def test_phi_ode_is_time_scale_free(s):
+    for gamma, L, lam in ((7.25616, 4.12311, 0.0), (2.0, 4.0, 0.3), (1e-6, 1.0, 0.0)):
+        ref = closed_form_tau(gamma, L, lam)
+        assert phi_ode_tau(gamma, L, lam) == pytest.approx(ref, rel=1e-8)
+        assert s * phi_ode_tau(s * gamma, s * L, lam) == pytest.approx(ref, rel=1e-8)
+
+
+# --- numerical failures: their own status, never "bad input" ---------------------------------------------
+
+def test_failing_routine_gives_numerical_error_certificate(monkeypatch, tmp_path):
+    import hai_analysis.certify._certify as mod
+
+    def broken(*_a, **_k):
+        raise np.linalg.LinAlgError("Array must not contain infs or NaNs")
+
+    monkeypatch.setattr(mod, "hinf_norm", broken)
+    c = certify_linear(TAB, "closed-form")
+    assert c.status is CertificateStatus.NUMERICAL_ERROR
+    assert "hinf_norm" in c.reason and c.tau_star is None
+    loaded = Certificate.load(c.save(tmp_path / "c.json"))     # valid JSON (no NaN), loads back
+    assert loaded.status is CertificateStatus.NUMERICAL_ERROR
+    assert not verify(loaded, TAB).accepted
+    monkeypatch.setattr(mod, "exact_periodic_limit", broken)
+    c = certify_linear(TAB, "tight")
+    assert c.status is CertificateStatus.NUMERICAL_ERROR and "exact_periodic_limit" in c.reason
+
+
+def test_status_and_exit_code_vocabulary():
+    assert CertificateStatus("numerical_error") is CertificateStatus.NUMERICAL_ERROR
+    schema = json.loads(SCHEMA_PATH.read_text())
+    assert set(schema["properties"]["status"]["enum"]) == {s.value for s in CertificateStatus}
+    assert len({EXIT_NEGATIVE, EXIT_BAD_INPUT, EXIT_INTERNAL}) == 3 and EXIT_INTERNAL not in (0, 1, 2)
