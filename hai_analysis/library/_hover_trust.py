@@ -83,7 +83,7 @@ Extra outputs: ``formation_radius`` (mean distance of the agents from
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal, Mapping
 
 import casadi as ca
@@ -91,6 +91,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .._errors import ParameterError
+from ._config import replace_checked
 from ..blocks import (
     CommanderInterface,
     CommanderTrust,
@@ -252,10 +253,7 @@ class HoverTrustConfig:
 
     def with_overrides(self, **overrides) -> "HoverTrustConfig":
         """A copy with fields replaced (unknown names raise :class:`ParameterError`)."""
-        unknown = set(overrides) - set(self.__dataclass_fields__)
-        if unknown:
-            raise ParameterError(f"unknown setting(s) {sorted(unknown)}; known: {', '.join(self.__dataclass_fields__)}")
-        return replace(self, **overrides)
+        return replace_checked(self, overrides)
 
 
 @dataclass(frozen=True)

@@ -78,13 +78,14 @@ Extra output: ``tracking_error = R - x`` [m].
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal, Mapping
 
 import casadi as ca
 import numpy as np
 
 from .._errors import ParameterError
+from ._config import replace_checked
 from ..blocks import (
     CommanderInterface,
     CommanderTrust,
@@ -186,10 +187,7 @@ class LinearHAIConfig:
 
     def with_overrides(self, **overrides) -> "LinearHAIConfig":
         """A copy with fields replaced (unknown names raise :class:`ParameterError`)."""
-        unknown = set(overrides) - set(self.__dataclass_fields__)
-        if unknown:
-            raise ParameterError(f"unknown setting(s) {sorted(unknown)}; known: {', '.join(self.__dataclass_fields__)}")
-        return replace(self, **overrides)
+        return replace_checked(self, overrides)
 
 
 @dataclass(frozen=True)

@@ -17,12 +17,13 @@ sampler names from :attr:`ClosedLoop.samplers`.  Defaults: Tabuada's example
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
+from ._config import replace_checked
 from ..blocks import (CommanderInterface, CommanderTrust, Parameter, ParameterSet, PerformanceEstimation,
                       StatusInterface, SystemDynamics, TriggerRule, direct, zoh)
 from ..loop import ClosedLoop, assemble
@@ -55,10 +56,7 @@ class TabuadaConfig:
 
     def with_overrides(self, **overrides) -> "TabuadaConfig":
         """A copy with fields replaced (unknown names raise :class:`ParameterError`)."""
-        unknown = set(overrides) - set(self.__dataclass_fields__)
-        if unknown:
-            raise ParameterError(f"unknown setting(s) {sorted(unknown)}; settings: {', '.join(self.__dataclass_fields__)}")
-        return replace(self, **overrides)
+        return replace_checked(self, overrides)
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, K)`` as arrays, dimensions checked."""
