@@ -102,6 +102,7 @@ def check_out_folder(out: str | os.PathLike[str], names=(), option: str = "--out
     if os.path.lexists(out) and not out.is_dir():
         raise _refuse(f"{option} {out} is a file, not a folder", f"give a folder as {option}")
     _check_parent(out, option)
+    _check_not_locked(out, option)
     if out.is_dir():
         if not os.access(out, os.W_OK | os.X_OK):
             raise _refuse(f"{option} {out} is not writable", f"choose another {option} or make it writable")
@@ -133,6 +134,7 @@ def check_out_file(path: str | os.PathLike[str], *, force: bool, option: str = "
     if os.path.lexists(path) and not force:
         raise _refuse(f"{option} {path} exists", f"pass --force to replace it, or choose another {option}")
     _check_parent(path, option)
+    _check_not_locked(path, option)
 
 
 def _publish(stage: Path, out: Path) -> None:
@@ -173,6 +175,7 @@ def staged_folder(out: str | os.PathLike[str], names=(), option: str = "--out") 
     On success every file written into the yielded folder replaces its namesake in ``out`` (other files
     in ``out`` stay); on any failure nothing in ``out`` changes, the temporary folder is removed and an
     :class:`OSError` becomes a :class:`~hai_analysis._errors.ParameterError` naming the folder and the fix.
+    The lock of ``out`` (:func:`out_lock`) is held meanwhile: another run writing to ``out`` is refused.
 
     Parameters
     ----------
@@ -193,18 +196,23 @@ def staged_folder(out: str | os.PathLike[str], names=(), option: str = "--out") 
     >>> with staged_folder("out/run") as tmp:                        # doctest: +SKIP
     ...     (tmp / "summary.json").write_text("{}")
     """
+    from contextlib import ExitStack
+
     out = Path(os.path.abspath(out))
     check_out_folder(out, names, option)
+    stack = ExitStack()
     made = [p for p in (out.parent, *out.parent.parents) if not os.path.lexists(p)]
     stage = None
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
+        stack.enter_context(out_lock(out, option))      # reentrant: a no-op when the command holds it
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
         yield stage
         _publish(stage, out)
     except BaseException as exc:
         if stage is not None:
             shutil.rmtree(stage, ignore_errors=True)
+        stack.close()
         for p in made:
             try:
                 p.rmdir()
@@ -215,3 +223,176 @@ def staged_folder(out: str | os.PathLike[str], names=(), option: str = "--out") 
                           f"{': ' + str(exc.filename) if exc.filename else ''})",
                           f"choose another {option} or make it writable") from exc
         raise
+    else:
+        stack.close()
+
+
+# --- one run per output: lock files ------------------------------------------------------------
+
+__all__ += ["out_lock", "lock_path"]
+
+#: A lock file that cannot be read (a writer killed between creating and filling it) is taken as stale
+#: once it is older than this (s).
+UNREADABLE_LOCK_AGE = 60.0
+
+# lock files held by this process (``out_lock`` is reentrant: a command holds the lock of its ``--out`` for
+# the whole run, and :func:`staged_folder` takes it again around the publication)
+_HELD: dict[Path, int] = {}
+
+
+def lock_path(out: str | os.PathLike[str]) -> Path:
+    """The lock file of the output ``out``: ``.<name>.lock`` beside it (``out`` itself may not exist yet).
+
+    Parameters
+    ----------
+    out : path
+        An output folder or file.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    out = Path(os.path.abspath(out))
+    return out.parent / f".{out.name}.lock"
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:          # a process of another user
+        return True
+    return True
+
+
+def _holder(lock: Path) -> tuple[int | None, str]:
+    """``(pid, host)`` written in ``lock``; ``(None, "")`` when it cannot be read."""
+    try:
+        fields = lock.read_text(encoding="utf-8").split()
+        return int(fields[0]), (fields[1] if len(fields) > 1 else "")
+    except (OSError, ValueError, IndexError, UnicodeDecodeError):
+        return None, ""
+
+
+def _stale(lock: Path) -> bool:
+    """True when the run that wrote ``lock`` has ended (same host, its pid is gone; or unreadable and old)."""
+    import socket
+    import time
+
+    pid, host = _holder(lock)
+    if pid is None:
+        try:
+            return time.time() - lock.stat().st_mtime > UNREADABLE_LOCK_AGE
+        except FileNotFoundError:
+            return True
+    if host and host != socket.gethostname():
+        return False                 # a run on another machine sharing the folder: cannot be checked
+    return not _pid_alive(pid)
+
+
+def _held_error(out: Path, lock: Path, option: str):
+    pid, host = _holder(lock)
+    who = f"by process {pid}" + (f" on {host}" if host else "") if pid is not None else "(its owner is unknown)"
+    return _refuse(f"{option} {out} is being written by another run: the lock file {lock} is held {who}",
+                   f"wait for that run to finish, or choose another {option}; if no run is writing there, "
+                   f"delete {lock}")
+
+
+def _check_not_locked(out: Path, option: str) -> None:
+    lock = lock_path(out)
+    if lock in _HELD or not os.path.lexists(lock):
+        return
+    if not _stale(lock):
+        raise _held_error(out, lock, option)
+
+
+@contextmanager
+def out_lock(out: str | os.PathLike[str], option: str = "--out") -> Iterator[Path]:
+    """Hold the lock file of the output ``out`` (see :func:`lock_path`) while the block runs.
+
+    The lock file is created with ``O_CREAT | O_EXCL`` (atomic: of two runs, exactly one gets it) and holds
+    the process id and host name; it is removed when the block ends, also on failure. A lock whose process
+    has ended (same host, no such pid) is stale: it is removed and taken. The lock is reentrant within one
+    process. The folder of the lock file (``out``'s parent) is created if missing, and removed again at the
+    end if it is still empty (the run failed before writing).
+
+    Parameters
+    ----------
+    out : path
+        The output folder or file to be written.
+    option : str
+        Name of the option given (used in the messages).
+
+    Yields
+    ------
+    pathlib.Path
+        The lock file.
+
+    Raises
+    ------
+    ParameterError
+        Another live run holds the lock (the message names the lock file, the process and the fix), or the
+        lock file cannot be created.
+
+    Examples
+    --------
+    >>> with out_lock("out/run"):                                     # doctest: +SKIP
+    ...     ...                                                        # write out/run
+    """
+    import socket
+
+    out = Path(os.path.abspath(out))
+    lock = lock_path(out)
+    if lock in _HELD:
+        _HELD[lock] += 1
+        try:
+            yield lock
+        finally:
+            _HELD[lock] -= 1
+        return
+    made = [p for p in (lock.parent, *lock.parent.parents) if not os.path.lexists(p)]
+    try:
+        lock.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _refuse(f"{option} {out} cannot be created ({exc.strerror or exc})",
+                      f"choose another {option} or make its parent writable") from exc
+    for attempt in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            break
+        except FileExistsError:
+            if attempt == 0 and _stale(lock):
+                try:
+                    os.unlink(lock)       # a run that ended without removing it
+                except FileNotFoundError:
+                    pass
+                continue
+            _remove_empty(made)
+            raise _held_error(out, lock, option) from None
+        except OSError as exc:
+            _remove_empty(made)
+            raise _refuse(f"cannot create the lock file {lock} ({exc.strerror or exc})",
+                          f"choose another {option} or make {lock.parent} writable") from exc
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(f"{os.getpid()} {socket.gethostname()}\n")
+        _HELD[lock] = 1
+        yield lock
+    finally:
+        _HELD.pop(lock, None)
+        try:
+            os.unlink(lock)
+        except FileNotFoundError:
+            pass
+        _remove_empty(made)          # folders made for the lock, when the run wrote nothing into them
+
+
+def _remove_empty(folders) -> None:
+    for p in folders:
+        try:
+            p.rmdir()
+        except OSError:
+            break

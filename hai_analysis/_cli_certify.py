@@ -6,7 +6,9 @@ of a data file (JSON or TOML) describing a linear sampled-data loop with keys
 imported or evaluated.  Every built-in model goes through the general
 pipeline with its registered hooks; no command branches on a model's name.
 Exit codes: 0 certified / accepted / passed, 1 not certified / rejected /
-failed, 2 bad input.
+failed, 2 bad input, 3 an internal error.  A requested tau must be finite,
+positive and at most :data:`hai_analysis._input.MAX_TAU`; ``--out`` is locked
+(:func:`hai_analysis._atomic.out_lock`) while the command runs.
 """
 
 from __future__ import annotations
@@ -23,6 +25,25 @@ from ._cli_common import exit_status
 from ._cli_common import fail as _fail
 from ._cli_common import progress_bar, quiet_option
 from ._errors import HaiError
+from ._input import MAX_HORIZON, MAX_TAU
+
+
+def _check_tau(value: float, option: str = "--tau") -> None:
+    """Refuse a requested tau that is not a finite number in (0, MAX_TAU] (NaN included)."""
+    if not 0 < value <= MAX_TAU:
+        raise click.UsageError(f"{option} must be a positive, finite minimum inter-sample time in (0, {MAX_TAU:g}] "
+                               f"s; got {value:g}. Fix: give e.g. {option} 0.1")
+
+
+def _not_a_loop_file_certificate(cert_path, cert, model) -> None:
+    """Refuse a linear loop file given as MODEL for a certificate that is not of a loop (built-in, model file)."""
+    if hasattr(cert, "loop"):
+        return
+    named = (cert.model or {}).get("name") if getattr(cert, "model", None) else None
+    kind = getattr(cert, "kind", "") or "unknown kind"
+    raise click.UsageError(f"{cert_path} is a certificate of the model {named!r} ({kind}), not of a linear loop "
+                           f"file such as {model}. Fix: give {named!r} (or its model file) as MODEL, or leave "
+                           "MODEL out (the model is rebuilt from the certificate)")
 
 
 def _is_file_model(model: str) -> bool:
@@ -65,9 +86,8 @@ def _requested(loop, tau, tau_p, tau_c):
         if req and set(req) != set(loop.samplers.names):
             raise click.UsageError(f"give both --tau-p and --tau-c (or --tau) for {loop.name}'s samplers "
                                    f"{', '.join(loop.samplers.names)}")
-    for v in req.values():
-        if not v > 0:
-            raise click.UsageError(f"tau values must be positive; got {v}")
+    for name, v in req.items():
+        _check_tau(v, "--tau" if tau is not None else {"plant": "--tau-p", "commander": "--tau-c"}[name])
     return req or None
 
 
@@ -148,21 +168,26 @@ def register(main: click.Group) -> None:
     def certify(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau, tau_p, tau_c, out,
                 force, as_json, no_front, quiet):
         """Certify MODEL: tau bounds with a checkable certificate, or 'not certified' and why."""
-        from ._atomic import check_out_file
+        from contextlib import ExitStack
+
+        from ._atomic import check_out_file, out_lock
         from .certify import CertifySettings, certify_linear
         from .certify import certify as run
 
         try:
+            for value, option in ((tau, "--tau"), (tau_p, "--tau-p"), (tau_c, "--tau-c")):
+                if value is not None:
+                    _check_tau(value, option)
+            if region_radius is not None and not 0 < region_radius < float("inf"):
+                raise click.UsageError(f"--region-radius must be a positive finite radius; got {region_radius}")
             if out is not None:
                 check_out_file(out, force=force)         # before any work
-            if region_radius is not None and not region_radius > 0:
-                raise click.UsageError(f"--region-radius must be positive; got {region_radius}")
-            with progress_bar("certify", quiet, as_json) as bar:
+            with ExitStack() as held, progress_bar("certify", quiet, as_json) as bar:
+                if out is not None:
+                    held.enter_context(out_lock(out))    # a second run writing --out is refused until this ends
                 if _is_file_model(model):
                     if tau is None and (tau_p is not None or tau_c is not None):
                         raise click.UsageError("a linear loop has one sampler: use --tau")
-                    if tau is not None and not tau > 0:
-                        raise click.UsageError(f"tau values must be positive; got {tau}")
                     lin = _linear(model)
                     bar(0, expect=1)
                     cert = certify_linear(lin, method=method, tau=tau)
@@ -172,10 +197,11 @@ def register(main: click.Group) -> None:
                                              tau_p, tau_c)
                     cert = run(loop, problem, CertifySettings(linear_method=method, front=not no_front),
                                progress=bar)
-            text = cert.summary()
-            if out is not None:
-                cert.save(out)
-                text += f"\nwrote {out}"
+                text = cert.summary()
+                if out is not None:
+                    check_out_file(out, force=force)     # it may have appeared meanwhile (not from a locked run)
+                    cert.save(out)
+                    text += f"\nwrote {out}"
         except (HaiError, ValueError, OSError, ArithmeticError) as exc:
             _fail(exc)
         _emit(cert.to_dict(), as_json, text)
@@ -245,7 +271,9 @@ def register(main: click.Group) -> None:
         try:
             c = load_certificate(cert)
             if model is not None and _is_file_model(model):
-                report = verify(c, _linear(model))
+                lin = _linear(model)
+                _not_a_loop_file_certificate(cert, c, model)
+                report = verify(c, lin)
             else:
                 named = (c.model or {}).get("name") if c.model else None
                 if named is None:
@@ -287,44 +315,55 @@ def _validate_command() -> click.Command:
 
         MODEL: a linear loop file for certificates of loop files (intervals in (0, tau*]; --horizon and
         --falsify do not apply); for built-in models it is optional (rebuilt from the certificate)."""
-        from ._atomic import atomic_write
+        from contextlib import ExitStack
+
+        from ._atomic import atomic_write, check_out_folder, out_lock, staged_folder
         from .certify import load_certificate
         from .validate import falsify_certificate, validate_any
 
-        try:
-            if not horizon > 0:
-                raise click.UsageError(f"--horizon must be positive; got {horizon}")
-            c = load_certificate(cert)
-            lin = _linear(model) if model is not None and _is_file_model(model) else None
-            named = (c.model or {}).get("name") if c.model else None
-            if lin is None and named is None:
-                raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
-            if lin is None and model is not None and model != named and not _is_model_file(model):
-                raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
-            with progress_bar("validate", quiet, as_json, unit="arc") as bar:
-                report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon,
-                                      model_file=model if _is_model_file(model) else None, progress=bar)
-            two = getattr(c, "kind", "") == "two-block-small-gain"
-            budget = budget if two else 0
-            data = report.to_dict()
-            if budget:
-                loop_pb = _rebuilt(c, model) if _is_model_file(model) else (None, None)
-                data["falsification"] = falsify_certificate(c, *loop_pb, budget=budget, seed=seed, horizon=horizon)
-                if not data["falsification"]["broken"]:
-                    data["falsification"].pop("z0", None)     # the witness state matters only when broken
-        except (HaiError, ValueError, ArithmeticError) as exc:
-            _fail(exc)
-        if out_dir is not None:
-            out_dir.mkdir(parents=True, exist_ok=True)
-            table = report.to_pandas()
-            atomic_write(out_dir / "arcs.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
-            atomic_write(out_dir / "validation.json", lambda fh: fh.write(json.dumps(data, indent=1, default=float)),
-                         binary=False)
-            import matplotlib
+        files = ("arcs.csv", "validation.json", "U.png")
+        with ExitStack() as held:                  # the lock of --out, released on every exit
+            try:
+                if not 0 < horizon <= MAX_HORIZON:                    # also refuses NaN
+                    raise click.UsageError(f"--horizon must be in (0, {MAX_HORIZON:g}] s (the cap bounds the work of "
+                                           f"one arc); got {horizon:g}. Fix: give e.g. --horizon 8")
+                if out_dir is not None:
+                    check_out_folder(out_dir, files)
+                c = load_certificate(cert)
+                lin = _linear(model) if model is not None and _is_file_model(model) else None
+                if lin is not None:
+                    _not_a_loop_file_certificate(cert, c, model)
+                named = (c.model or {}).get("name") if c.model else None
+                if lin is None and named is None:
+                    raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
+                if lin is None and model is not None and model != named and not _is_model_file(model):
+                    raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
+                if out_dir is not None:
+                    held.enter_context(out_lock(out_dir))
+                with progress_bar("validate", quiet, as_json, unit="arc") as bar:
+                    report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon,
+                                          model_file=model if _is_model_file(model) else None, progress=bar)
+                two = getattr(c, "kind", "") == "two-block-small-gain"
+                budget = budget if two else 0
+                data = report.to_dict()
+                if budget:
+                    loop_pb = _rebuilt(c, model) if _is_model_file(model) else (None, None)
+                    data["falsification"] = falsify_certificate(c, *loop_pb, budget=budget, seed=seed, horizon=horizon)
+                    if not data["falsification"]["broken"]:
+                        data["falsification"].pop("z0", None)     # the witness state matters only when broken
+                if out_dir is not None:
+                    table = report.to_pandas()
+                    import matplotlib
 
-            matplotlib.use("Agg", force=False)
-            fig = report.plot()["axes"].figure
-            atomic_write(out_dir / "U.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
+                    matplotlib.use("Agg", force=False)
+                    fig = report.plot()["axes"].figure
+                    with staged_folder(out_dir, files) as stage:      # all three files, or none
+                        atomic_write(stage / "arcs.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
+                        atomic_write(stage / "validation.json",
+                                     lambda fh: fh.write(json.dumps(data, indent=1, default=float)), binary=False)
+                        atomic_write(stage / "U.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
+            except (HaiError, ValueError, ArithmeticError) as exc:
+                _fail(exc)
         text = report.summary()
         if budget:
             f = data["falsification"]

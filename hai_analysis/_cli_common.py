@@ -3,30 +3,108 @@
 from __future__ import annotations
 
 import json
+import logging
 import sys
+import time
+import traceback
 
 import click
 
 __all__ = ["EXIT_NEGATIVE", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "fail", "emit", "exit_status", "quiet_option",
-           "progress_bar"]
+           "progress_bar", "HaiGroup", "internal_error", "set_output_level"]
 
 #: A run that ended early, a certificate not obtained, a verification or validation that failed.
 EXIT_NEGATIVE = 1
 #: Bad input: the message names the problem and the fix.
 EXIT_BAD_INPUT = 2
 #: Internal error on valid input: a numerical routine failed (a certificate with status
-#: ``numerical_error``, or :class:`hai_analysis.certify._status.NumericalError`); not the user's fault.
+#: ``numerical_error``, or :class:`hai_analysis.certify._status.NumericalError`), or an unexpected exception
+#: escaped a command (a bug; :class:`HaiGroup`); not the user's fault, and the message asks for a report.
 EXIT_INTERNAL = 3
+
+
+#: ``--debug`` / ``--verbose`` of the current invocation (set by :func:`set_output_level`).
+_LEVEL = {"debug": False, "verbose": False}
+#: Logger of the package; ``--verbose`` shows its INFO records on standard error, ``--debug`` its DEBUG ones.
+LOG = logging.getLogger("hai_analysis")
+_HANDLER: logging.Handler | None = None
+
+
+def set_output_level(verbose: bool, debug: bool) -> None:
+    """Apply ``--verbose`` / ``--debug``: log records of ``hai_analysis`` on standard error, tracebacks on errors.
+
+    Parameters
+    ----------
+    verbose : bool
+        Show INFO records (what a command does, and how long it took).
+    debug : bool
+        Show DEBUG records too, and the traceback of every error (user errors and internal ones).
+    """
+    global _HANDLER
+    _LEVEL.update(debug=bool(debug), verbose=bool(verbose or debug))
+    if _HANDLER is not None:
+        LOG.removeHandler(_HANDLER)
+        _HANDLER = None
+    if verbose or debug:
+        _HANDLER = logging.StreamHandler(sys.stderr)
+        _HANDLER.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+        LOG.addHandler(_HANDLER)
+        LOG.setLevel(logging.DEBUG if debug else logging.INFO)
+    else:
+        LOG.setLevel(logging.WARNING)
+
+
+def _traceback(exc: BaseException) -> None:
+    if _LEVEL["debug"]:
+        click.echo("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip(), err=True)
+
+
+def internal_error(exc: BaseException) -> None:
+    """Report an unexpected exception (a bug, not bad input) and exit with :data:`EXIT_INTERNAL`.
+
+    The message names the exception and asks for a report; with ``--debug`` the traceback comes first.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception that escaped a command.
+    """
+    _traceback(exc)
+    hint = (" (the run ran out of memory: a size limit is missing for this input)"
+            if isinstance(exc, MemoryError) else "")
+    how = "" if _LEVEL["debug"] else "; run it again as `hai-analysis --debug ...` to see the traceback"
+    click.echo(f"internal error: {type(exc).__name__}: {exc}{hint}. This is a bug in hai-analysis, not a problem "
+               f"with the input: please report it with the command line and its input files{how}.", err=True)
+    sys.exit(EXIT_INTERNAL)
+
+
+class HaiGroup(click.Group):
+    """The command group: ``--verbose`` / ``--debug`` apply to every command, and an exception that escapes a
+    command (a bug) exits with :data:`EXIT_INTERNAL` and a message asking for a report, not a bare traceback."""
+
+    def invoke(self, ctx: click.Context):
+        start = time.perf_counter()
+        try:
+            result = super().invoke(ctx)
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit,
+                KeyboardInterrupt, GeneratorExit):
+            raise
+        except Exception as exc:       # noqa: BLE001 - the point: nothing escapes as a bare traceback
+            internal_error(exc)
+        LOG.info("%s done in %.1f s", ctx.invoked_subcommand or ctx.info_name, time.perf_counter() - start)
+        return result
 
 
 def fail(exc: Exception) -> None:
     """Print ``error: <message>`` on standard error and exit with :data:`EXIT_BAD_INPUT`.
 
     A numerical failure on valid input (:class:`hai_analysis.certify._status.NumericalError`) is not the
-    user's fault: it exits with :data:`EXIT_INTERNAL` and asks for a report instead.
+    user's fault: it exits with :data:`EXIT_INTERNAL` and asks for a report instead. With ``--debug`` the
+    traceback is printed first.
     """
     from .certify._status import NumericalError
 
+    _traceback(exc)
     if isinstance(exc, (NumericalError, ArithmeticError)):
         click.echo(f"internal error: {exc}. This is a numerical failure on valid input, not a problem with it; "
                    "please report it with the command and the input files.", err=True)

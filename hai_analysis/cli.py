@@ -5,21 +5,25 @@ overrides; the CLI never imports or evaluates code a user names.  Every
 command takes ``--json`` for a machine-readable summary on standard
 output.  Exit codes: 0 success, 1 a run that ended early (see its
 termination cause), 2 bad input (with a message naming the problem and
-the fix; nothing is written).  Outputs are written all or nothing.
+the fix; nothing is written), 3 an internal error (a bug: the message asks
+for a report; ``hai-analysis --debug COMMAND`` shows the traceback).
+Outputs are written all or nothing, and a lock file beside ``--out`` keeps a
+second run from writing to the same place at the same time.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 import click
 import numpy as np
 
 from . import __version__
-from ._atomic import check_out_folder, staged_folder
-from ._cli_common import EXIT_NEGATIVE
+from ._atomic import check_out_folder, out_lock, staged_folder
+from ._cli_common import EXIT_NEGATIVE, HaiGroup, set_output_level
 from ._cli_common import emit as _emit
 from ._cli_common import fail as _fail
 from ._cli_common import progress_bar, quiet_option
@@ -27,13 +31,26 @@ from ._errors import HaiError
 from ._input import MAX_HORIZON
 
 
+def _lock(out_dir) -> ExitStack:
+    """Take the lock of ``out_dir`` (refused, exit 2, while another run writes there); release it on exit."""
+    held = ExitStack()
+    try:
+        held.enter_context(out_lock(out_dir))
+    except HaiError as exc:
+        _fail(exc)
+    return held
 
 
-
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=HaiGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="hai-analysis")
-def main() -> None:
-    """Certified, simulation-checked stability of human-autonomy interaction."""
+@click.option("--verbose", "-v", is_flag=True, help="Log what the command does (and its run time) on standard error.")
+@click.option("--debug", is_flag=True, help="As --verbose, and print the traceback of any error.")
+def main(verbose: bool, debug: bool) -> None:
+    """Certified, simulation-checked stability of human-autonomy interaction.
+
+    Exit codes: 0 success, 1 a negative outcome (not certified, rejected, ended early), 2 bad input,
+    3 an internal error (please report it; --debug shows the traceback)."""
+    set_output_level(verbose, debug)
 
 
 def _model_options(fn):
@@ -148,8 +165,13 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
         if tau is not None and (tau_p is not None or tau_c is not None):
             raise click.UsageError("give either --tau or --tau-p/--tau-c, not both")
         if not 0 < horizon <= MAX_HORIZON:                    # also refuses NaN
+            from .simulate._settings import DEFAULT_MAX_STEP
+
+            cost = (f": {horizon:g} s would be {horizon / DEFAULT_MAX_STEP:.0e} grid points at max_step "
+                    f"{DEFAULT_MAX_STEP:g} s, the cap allows {MAX_HORIZON / DEFAULT_MAX_STEP:.0e}"
+                    if horizon > MAX_HORIZON else "")
             raise click.UsageError(f"--horizon must be in (0, {MAX_HORIZON:g}] s (the cap bounds the work of one "
-                                   f"run); got {horizon:g}. Fix: give e.g. --horizon 40")
+                                   f"run{cost}); got {horizon:g}. Fix: give e.g. --horizon 40")
         if k_p is not None and not 0 < k_p < np.inf:
             raise click.UsageError(f"--k-p must be a positive finite gain [1/s] (a gain <= 0 drives the agents away); "
                                    f"got {k_p:g}. Fix: give e.g. --k-p 4 (the paper uses 4 and 40)")
@@ -184,21 +206,23 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
         system = loop.hybrid if jump_order == "plant-first" else loop.hybrid.with_jump_order((1, 0))
     except (HaiError, ValueError) as exc:
         _fail(exc)
-    traj = run(system, z0, (0.0, horizon), params=p)
-    summary = run_summary(loop, traj, p, model=model, settings={"mission": mission, "jump_order": jump_order,
-                                                                 **{k: v for k, v in parse_overrides(overrides).items()}},
-                          extras=spec.summary_extras)
-    try:
-        with staged_folder(out_dir, ("arc.npz", "summary.json")) as stage:
-            traj.save(stage / "arc.npz")
-            files = ["arc.npz", "summary.json"]
-            if not no_figures:
-                files += [f.name for f in run_figures(loop, traj, stage, model=model,
-                                                      survivors=getattr(config, "survivors", None))]
-            summary["files"] = [str(out_dir / f) for f in files]
-            atomic_write_text(stage / "summary.json", json.dumps(summary, indent=2, default=float))
-    except HaiError as exc:
-        _fail(exc)
+    with _lock(out_dir):              # a second run writing to --out meanwhile is refused
+        traj = run(system, z0, (0.0, horizon), params=p)
+        summary = run_summary(loop, traj, p, model=model,
+                              settings={"mission": mission, "jump_order": jump_order,
+                                        **{k: v for k, v in parse_overrides(overrides).items()}},
+                              extras=spec.summary_extras)
+        try:
+            with staged_folder(out_dir, ("arc.npz", "summary.json")) as stage:
+                traj.save(stage / "arc.npz")
+                files = ["arc.npz", "summary.json"]
+                if not no_figures:
+                    files += [f.name for f in run_figures(loop, traj, stage, model=model,
+                                                          survivors=getattr(config, "survivors", None))]
+                summary["files"] = [str(out_dir / f) for f in files]
+                atomic_write_text(stage / "summary.json", json.dumps(summary, indent=2, default=float))
+        except HaiError as exc:
+            _fail(exc)
     counts = ", ".join(f"{k}: {v['count']}" for k, v in summary["samplers"].items())
     text = (f"{model} mission {mission}: {traj.termination.name} at t = {traj.t[-1]:g} s\n"
             f"samples {counts} (periodic at min tau: {summary['periodic_samples_at_min_tau']})\n"
@@ -252,18 +276,19 @@ def paper(out_dir, as_json, quiet):
         check_out_folder(out_dir, ("report.json",))
     except HaiError as exc:
         _fail(exc)
-    with progress_bar("paper runs", quiet, as_json, unit="run") as bar:
-        runs = run_paper_missions(progress=bar)
-    report = paper_report(runs)
-    data = report.to_dict()
-    try:
-        with staged_folder(out_dir, ("report.json",)) as stage:
-            with progress_bar("paper figures", quiet, as_json, unit="figure") as bar:
-                figures = make_figures(runs, stage, progress=bar)
-            data["figures"] = [str(Path(out_dir) / f.name) for f in figures]
-            atomic_write_text(stage / "report.json", json.dumps(data, indent=2, default=float))
-    except HaiError as exc:
-        _fail(exc)
+    with _lock(out_dir):
+        with progress_bar("paper runs", quiet, as_json, unit="run") as bar:
+            runs = run_paper_missions(progress=bar)
+        report = paper_report(runs)
+        data = report.to_dict()
+        try:
+            with staged_folder(out_dir, ("report.json",)) as stage:
+                with progress_bar("paper figures", quiet, as_json, unit="figure") as bar:
+                    figures = make_figures(runs, stage, progress=bar)
+                data["figures"] = [str(Path(out_dir) / f.name) for f in figures]
+                atomic_write_text(stage / "report.json", json.dumps(data, indent=2, default=float))
+        except HaiError as exc:
+            _fail(exc)
     _emit(data, as_json, f"{report}\nwrote {len(figures)} figures and report.json to {out_dir}")
 
 
