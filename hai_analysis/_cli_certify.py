@@ -13,7 +13,6 @@ positive and at most :data:`hai_analysis._input.MAX_TAU`; ``--out`` is locked
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -25,7 +24,7 @@ from ._cli_common import exit_status
 from ._cli_common import fail as _fail
 from ._cli_common import progress_bar, quiet_option
 from ._errors import HaiError
-from ._input import MAX_HORIZON, MAX_TAU
+from ._input import MAX_TAU
 
 
 def _check_tau(value: float, option: str = "--tau") -> None:
@@ -132,8 +131,10 @@ def _certify_options(fn):
     for opt in reversed([
         click.option("--mode", type=click.Choice(["design", "check"]), default="design", show_default=True,
                      help="design: search V_i and derive the trigger; check: keep the model's own trigger functions."),
-        click.option("--method", type=click.Choice(["tight", "closed-form", "lifted"]), default="tight", show_default=True,
-                     help="Method for a one-sampler linear loop (loop file or built-in)."),
+        click.option("--method", type=click.Choice(["tight", "closed-form", "lifted", "two-timer"]), default="tight",
+                     show_default=True,
+                     help="One sampler (loop file or built-in): tight, closed-form or lifted. Two samplers: the "
+                          "small-gain certificate, or two-timer (one Lyapunov function of both timers)."),
         click.option("--manifold", default=None, help="Shorthand for --option manifold=NAME (models that have it)."),
         click.option("--option", "items", multiple=True, metavar="NAME=VALUE",
                      help="A certify option of the model (see `hai-analysis models --json`)."),
@@ -146,8 +147,47 @@ def _certify_options(fn):
 
 
 def _methods(method: str) -> tuple[str, ...]:
-    """Methods ``tau-bounds`` computes: closed form and tight always, the chosen one too."""
+    """Methods ``tau-bounds`` computes for one sampler: closed form and tight always, the chosen one too."""
+    if method == "two-timer":
+        raise click.UsageError("--method two-timer is for two-sampler loops; a one-sampler loop takes tight, "
+                               "closed-form or lifted")
     return ("closed-form", "tight") + ((method,) if method not in ("closed-form", "tight") else ())
+
+
+#: Upper end of --tau-hi (s): the search bracket of the tau bisection.
+MAX_TAU_HI = 1.0e4
+
+
+def _search_settings(method: str, front: bool, tau_hi, front_grid):
+    """CertifySettings from the CLI: the linear method (one sampler), the front, the bracket and front grid."""
+    from .certify import CertifySettings
+
+    kw = {"front": front}
+    if method != "two-timer":
+        kw["linear_method"] = method
+    if tau_hi is not None:
+        if not 0 < tau_hi <= MAX_TAU_HI:
+            raise click.UsageError(f"--tau-hi must be in (0, {MAX_TAU_HI:g}] s; got {tau_hi}")
+        kw["tau_hi"] = float(tau_hi)
+    if front_grid is not None:
+        try:
+            grid = tuple(float(x) for x in front_grid.split(","))
+        except ValueError:
+            raise click.UsageError(f"--front-grid must be comma-separated taus in seconds, e.g. 0.1,0.5,1; got "
+                                   f"{front_grid!r}") from None
+        if not grid or not all(0 < g <= MAX_TAU_HI for g in grid) or len(grid) > 64:
+            raise click.UsageError(f"--front-grid needs 1 to 64 taus in (0, {MAX_TAU_HI:g}] s; got {front_grid!r}")
+        kw["front_grid"] = grid
+    return CertifySettings(**kw)
+
+
+def _run_model(method: str, loop, problem, settings, bar):
+    """The general pipeline (small gain for two samplers), or the two-timer certificate (``--method two-timer``)."""
+    from .certify import certify, certify_two_timer
+
+    if method == "two-timer":
+        return certify_two_timer(loop, problem, settings, progress=bar)
+    return certify(loop, problem, settings, progress=bar)
 
 
 def register(main: click.Group) -> None:
@@ -164,15 +204,18 @@ def register(main: click.Group) -> None:
     @click.option("--force", is_flag=True, help="Replace an existing --out file.")
     @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON.")
     @click.option("--no-front", is_flag=True, help="Skip the (tau_p, tau_c) trade-off front (two samplers).")
+    @click.option("--tau-hi", type=float, default=None,
+                  help="Upper end of the tau search [s] (default: CertifySettings.tau_hi, 8 s).")
+    @click.option("--front-grid", default=None, metavar="T1,T2,...",
+                  help="tau_p values of the trade-off front [s] (default 0.1,0.25,0.5,0.75,1,1.5,2).")
     @quiet_option
     def certify(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau, tau_p, tau_c, out,
-                force, as_json, no_front, quiet):
+                force, as_json, no_front, tau_hi, front_grid, quiet):
         """Certify MODEL: tau bounds with a checkable certificate, or 'not certified' and why."""
         from contextlib import ExitStack
 
         from ._atomic import check_out_file, out_lock
-        from .certify import CertifySettings, certify_linear
-        from .certify import certify as run
+        from .certify import certify_linear
 
         try:
             for value, option in ((tau, "--tau"), (tau_p, "--tau-p"), (tau_c, "--tau-c")):
@@ -182,6 +225,7 @@ def register(main: click.Group) -> None:
                 raise click.UsageError(f"--region-radius must be a positive finite radius; got {region_radius}")
             if out is not None:
                 check_out_file(out, force=force)         # before any work
+            settings = _search_settings(method, not no_front, tau_hi, front_grid)
             with ExitStack() as held, progress_bar("certify", quiet, as_json) as bar:
                 if out is not None:
                     held.enter_context(out_lock(out))    # a second run writing --out is refused until this ends
@@ -189,14 +233,14 @@ def register(main: click.Group) -> None:
                     if tau is None and (tau_p is not None or tau_c is not None):
                         raise click.UsageError("a linear loop has one sampler: use --tau")
                     lin = _linear(model)
+                    _methods(method)                     # refuses two-timer for one sampler
                     bar(0, expect=1)
                     cert = certify_linear(lin, method=method, tau=tau)
                     bar()
                 else:
                     loop, problem = _builtin(model, overrides, mode, items, manifold, no_hooks, region_radius, tau,
                                              tau_p, tau_c)
-                    cert = run(loop, problem, CertifySettings(linear_method=method, front=not no_front),
-                               progress=bar)
+                    cert = _run_model(method, loop, problem, settings, bar)
                 text = cert.summary()
                 if out is not None:
                     check_out_file(out, force=force)     # it may have appeared meanwhile (not from a locked run)
@@ -238,7 +282,7 @@ def register(main: click.Group) -> None:
                                         progress=lambda n=1, expect=0: bar(n)) for m in _methods(method)}
                         exact, name = certs["tight"].tau_periodic_exact, loop.name
                     else:
-                        cert = run(loop, problem, CertifySettings(front=True), progress=bar)
+                        cert = _run_model(method, loop, problem, CertifySettings(front=True), bar)
                         data = {"status": cert.status.value, "taus": cert.taus, "front": cert.front,
                                 "operating_point": cert.operating_point, "reason": cert.reason}
                         text = cert.summary() + "\n  front (tau_p, largest tau_c): " + (", ".join(
@@ -293,84 +337,6 @@ def register(main: click.Group) -> None:
         if not report.accepted:
             sys.exit(EXIT_NEGATIVE)
 
-    main.add_command(_validate_command(), "validate")
+    from ._cli_validate import validate_command
 
-
-def _validate_command() -> click.Command:
-    @click.command("validate")
-    @click.argument("cert", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-    @click.argument("model", required=False)
-    @click.option("--runs", type=click.IntRange(1, 10 ** 6), default=1000, show_default=True, help="Number of arcs.")
-    @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-                  help="Seed of initial states and periods (an integer >= 0).")
-    @click.option("--horizon", type=float, default=8.0, show_default=True, help="Simulated time per arc [s].")
-    @click.option("--falsify", "budget", type=click.IntRange(0, 10 ** 5), default=40, show_default=True,
-                  help="Simulations spent by the falsification search (0: none).")
-    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-                  help="Folder for arcs.csv, validation.json and U.png.")
-    @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
-    @quiet_option
-    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json, quiet):
-        """Hold the certificate CERT against simulated arcs, then try to falsify it.
-
-        MODEL: a linear loop file for certificates of loop files (intervals in (0, tau*]; --horizon and
-        --falsify do not apply); for built-in models it is optional (rebuilt from the certificate)."""
-        from contextlib import ExitStack
-
-        from ._atomic import atomic_write, check_out_folder, out_lock, staged_folder
-        from .certify import load_certificate
-        from .validate import falsify_certificate, validate_any
-
-        files = ("arcs.csv", "validation.json", "U.png")
-        with ExitStack() as held:                  # the lock of --out, released on every exit
-            try:
-                if not 0 < horizon <= MAX_HORIZON:                    # also refuses NaN
-                    raise click.UsageError(f"--horizon must be in (0, {MAX_HORIZON:g}] s (the cap bounds the work of "
-                                           f"one arc); got {horizon:g}. Fix: give e.g. --horizon 8")
-                if out_dir is not None:
-                    check_out_folder(out_dir, files)
-                c = load_certificate(cert)
-                lin = _linear(model) if model is not None and _is_file_model(model) else None
-                if lin is not None:
-                    _not_a_loop_file_certificate(cert, c, model)
-                named = (c.model or {}).get("name") if c.model else None
-                if lin is None and named is None:
-                    raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
-                if lin is None and model is not None and model != named and not _is_model_file(model):
-                    raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
-                if out_dir is not None:
-                    held.enter_context(out_lock(out_dir))
-                with progress_bar("validate", quiet, as_json, unit="arc") as bar:
-                    report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon,
-                                          model_file=model if _is_model_file(model) else None, progress=bar)
-                two = getattr(c, "kind", "") == "two-block-small-gain"
-                budget = budget if two else 0
-                data = report.to_dict()
-                if budget:
-                    loop_pb = _rebuilt(c, model) if _is_model_file(model) else (None, None)
-                    data["falsification"] = falsify_certificate(c, *loop_pb, budget=budget, seed=seed, horizon=horizon)
-                    if not data["falsification"]["broken"]:
-                        data["falsification"].pop("z0", None)     # the witness state matters only when broken
-                if out_dir is not None:
-                    table = report.to_pandas()
-                    import matplotlib
-
-                    matplotlib.use("Agg", force=False)
-                    fig = report.plot()["axes"].figure
-                    with staged_folder(out_dir, files) as stage:      # all three files, or none
-                        atomic_write(stage / "arcs.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
-                        atomic_write(stage / "validation.json",
-                                     lambda fh: fh.write(json.dumps(data, indent=1, default=float)), binary=False)
-                        atomic_write(stage / "U.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
-            except (HaiError, ValueError, ArithmeticError) as exc:
-                _fail(exc)
-        text = report.summary()
-        if budget:
-            f = data["falsification"]
-            text += (f"\nfalsification ({f['evaluations']} simulations): best violation {f['violation']:.3e} "
-                     f"({'BROKEN' if f['broken'] else 'not broken'})")
-        click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
-        if not report.passed or (budget and data["falsification"]["broken"]):
-            sys.exit(EXIT_NEGATIVE)
-
-    return validate
+    main.add_command(validate_command(), "validate")

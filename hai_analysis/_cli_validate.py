@@ -1,18 +1,28 @@
-"""Command line, validation part: ``sweep`` and ``boundary`` (``validate`` lives with the certificate commands).
+"""Command line, validation part: ``sweep``, ``boundary`` and ``validate``.
 
-Exit codes: 0 success, 2 bad input (a message names the problem and the fix; nothing is written).
+Exit codes: 0 success, 1 a validation that failed, 2 bad input (a message names the problem and the
+fix; nothing is written), 130 interrupted (Ctrl-C): the finished parts are kept and the same command
+resumes from them.
+
+``validate`` (resumable with ``--out``, outputs written together) is built by :func:`validate_command`.
+``hai_analysis._cli_certify.register`` still adds its own ``validate`` after this module's commands;
+the command line uses this one once it adds ``validate_command()`` instead.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import sys
 import warnings
+from contextlib import ExitStack
 from pathlib import Path
 
 import click
 
 from ._atomic import check_out_folder, staged_folder
+from ._cli_common import EXIT_NEGATIVE
 from ._cli_common import fail as _fail
 from ._cli_common import progress_bar, quiet_option
 from ._errors import HaiError
@@ -37,6 +47,32 @@ def _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau) -> None
                                "tau* of a certificate (hai-analysis certify)")
 
 
+def _interrupted(what: str) -> None:
+    """Ctrl-C: say what is kept and exit with :data:`~hai_analysis.validate._outdir.EXIT_INTERRUPTED` (no traceback)."""
+    from .validate._outdir import EXIT_INTERRUPTED
+
+    click.echo(f"interrupted: {what}", err=True)
+    sys.exit(EXIT_INTERRUPTED)
+
+
+def _announcer(bar):
+    """Print the cost estimate on standard error where the progress bar is shown (not with --json, --quiet)."""
+    def announce(estimate) -> None:
+        if bar.shown:
+            click.echo(estimate.message(), err=True)
+
+    return announce
+
+
+def _show_part_warnings(caught, category) -> None:
+    """The discarded part files as a line of their own on standard error; other warnings as usual."""
+    for w in caught:
+        if issubclass(w.category, category):
+            click.echo(f"warning: {w.message}", err=True)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
 def register(main: click.Group) -> None:
     """Add the validation commands to the CLI group ``main``."""
 
@@ -54,22 +90,26 @@ def register(main: click.Group) -> None:
 
         SPEC names any built-in model in [model] name (docs/sweeps.md)."""
         from .validate import SweepSpec, run_sweep
-        from .validate._sweep import PartFileWarning
+        from .validate._outdir import PartFileWarning
+        from .validate._sweep import parts_dir_of
+        from .validate._sweep_runs import chunk_plan
 
+        parsed = None
         try:
             parsed = SweepSpec.from_toml(spec)
             check_out_folder(out_dir, ("runs.parquet", "spec.json"))
             with warnings.catch_warnings(record=True) as caught, \
                     progress_bar("sweep", quiet or no_progress, as_json, unit="task") as bar:
                 warnings.simplefilter("always", PartFileWarning)
-                result = run_sweep(parsed, out_dir, scheduler=scheduler, progress=bar)
+                result = run_sweep(parsed, out_dir, scheduler=scheduler, progress=bar, announce=_announcer(bar))
+        except KeyboardInterrupt:
+            parts = parts_dir_of(parsed, out_dir) if parsed is not None else None
+            done = len(list(parts.glob("*.parquet"))) if parts is not None and parts.is_dir() else 0
+            _interrupted(f"{done} of {len(chunk_plan(parsed))} tasks are kept in {parts}; run the same command "
+                         "again to resume" if done else "no task had finished; nothing was written")
         except (HaiError, ValueError, OSError) as exc:
             _fail(exc)
-        for w in caught:                 # the discarded part files as a line of their own; others as usual
-            if issubclass(w.category, PartFileWarning):
-                click.echo(f"warning: {w.message}", err=True)
-            else:
-                warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+        _show_part_warnings(caught, PartFileWarning)
         summary = result.summary()
         if as_json:
             click.echo(summary.to_json(orient="records", indent=1))
@@ -141,3 +181,120 @@ def register(main: click.Group) -> None:
                 f"{', '.join(res.tau_params)}); {res.status}"
                 + (f"; conservatism ratio tau_emp / tau* = {res.conservatism_ratio:.3g}" if certified_tau else ""))
         click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+
+
+#: Files ``validate --out`` writes (together: into a temporary folder beside --out, then moved).
+VALIDATE_FILES = ("arcs.csv", "validation.json", "U.png")
+
+
+def validate_command() -> click.Command:
+    """The ``validate`` command: hold a certificate against simulated arcs, resumable with ``--out``.
+
+    Returns
+    -------
+    click.Command
+    """
+
+    @click.command("validate")
+    @click.argument("cert", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+    @click.argument("model", required=False)
+    @click.option("--runs", type=click.IntRange(1, 10 ** 6), default=1000, show_default=True, help="Number of arcs.")
+    @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+                  help="Seed of initial states and periods (an integer >= 0).")
+    @click.option("--horizon", type=float, default=None,
+                  help="Simulated time per arc [s]; default 8 s (small gain), max(8 s, 5 tau*) (two timers).")
+    @click.option("--falsify", "budget", type=click.IntRange(0, 10 ** 5), default=40, show_default=True,
+                  help="Simulations spent by the falsification search (0: none).")
+    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+                  help="Folder for arcs.csv, validation.json and U.png (written together); finished batches of "
+                       "arcs are kept there until then, so an interrupted run resumes.")
+    @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+    @quiet_option
+    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json, quiet):
+        """Hold the certificate CERT against simulated arcs, then try to falsify it.
+
+        MODEL: a linear loop file for certificates of loop files (intervals in (0, tau*]; --horizon and
+        --falsify do not apply); for built-in models it is optional (rebuilt from the certificate).
+        With --out, an interrupted run (Ctrl-C, a killed process) resumes when the same command is run again."""
+        from ._atomic import atomic_write
+        from ._cli_certify import _is_file_model, _is_model_file, _linear, _not_a_loop_file_certificate, _rebuilt
+        from .certify import load_certificate
+        from .validate import falsify_certificate, validate_any
+        from .validate._arc_parts import ARC_BATCH
+        from .validate._cert_validation import VALIDATION_HORIZON
+        from .validate._outdir import PartFileWarning, folder_lock, remove_if_empty, remove_parts
+        from .validate._validate_any import validation_parts
+
+        parts = None
+        caught = []
+        try:
+            if horizon is not None and not 0 < horizon <= MAX_HORIZON:
+                raise click.UsageError(f"--horizon must be in (0, {MAX_HORIZON:g}] s (the cap bounds the work of one "
+                                       f"arc); got {horizon:g}. Fix: give e.g. --horizon 8")
+            c = load_certificate(cert)
+            lin = _linear(model) if model is not None and _is_file_model(model) else None
+            if lin is not None:
+                _not_a_loop_file_certificate(cert, c, model)
+            named = (c.model or {}).get("name") if c.model else None
+            if lin is None and named is None:
+                raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
+            if lin is None and model is not None and model != named and not _is_model_file(model):
+                raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
+            model_file = model if _is_model_file(model) else None
+            two = getattr(c, "kind", "") == "two-block-small-gain"
+            budget = budget if two else 0
+            if out_dir is not None:
+                check_out_folder(out_dir, VALIDATE_FILES)
+            with ExitStack() as stack:
+                if out_dir is not None:
+                    made = [p for p in (out_dir, *out_dir.parents) if not os.path.lexists(p)]
+                    out_dir.mkdir(parents=True, exist_ok=True)
+                    leftovers = list(made)                # removed at the end if empty (parts first)
+                    stack.callback(remove_if_empty, leftovers)
+                    stack.enter_context(folder_lock(out_dir, "validation"))
+                    parts = validation_parts(c, out_dir, runs=runs, seed=seed, horizon=horizon, linear_loop=lin,
+                                             model_file=model_file)
+                    leftovers.insert(0, parts.folder)
+                bar = stack.enter_context(progress_bar("validate", quiet, as_json, unit="arc"))
+                say = _announcer(bar)
+                caught = stack.enter_context(warnings.catch_warnings(record=True))
+                warnings.simplefilter("always", PartFileWarning)
+                report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon, model_file=model_file,
+                                      progress=bar, parts=parts,
+                                      announce=lambda est: say(est.plus(budget, "falsification simulations")))
+                data = report.to_dict()
+                if budget:
+                    loop_pb = _rebuilt(c, model) if model_file else (None, None)
+                    data["falsification"] = falsify_certificate(c, *loop_pb, budget=budget, seed=seed,
+                                                                horizon=horizon or VALIDATION_HORIZON)
+                    if not data["falsification"]["broken"]:
+                        data["falsification"].pop("z0", None)     # the witness state matters only when broken
+                if out_dir is not None:
+                    table = report.to_pandas()
+                    import matplotlib
+
+                    matplotlib.use("Agg", force=False)
+                    fig = report.plot()["axes"].figure
+                    with staged_folder(out_dir, VALIDATE_FILES) as stage:
+                        atomic_write(stage / "arcs.csv", lambda fh: table.to_csv(fh, index=False), binary=False)
+                        atomic_write(stage / "validation.json",
+                                     lambda fh: fh.write(json.dumps(data, indent=1, default=float)), binary=False)
+                        atomic_write(stage / "U.png", lambda fh: fig.savefig(fh, format="png", dpi=120))
+                    remove_parts(parts.folder)            # published: the parts have done their work
+        except KeyboardInterrupt:
+            kept = len(list(parts.folder.glob("arcs-*.json"))) if parts is not None and parts.folder.is_dir() else 0
+            _interrupted(f"{min(runs, kept * ARC_BATCH)} of {runs} arcs are kept in {parts.folder}; run the same "
+                         "command again to resume" if kept else "nothing was written")
+        except (HaiError, ValueError, ArithmeticError) as exc:
+            _fail(exc)
+        _show_part_warnings(caught, PartFileWarning)
+        text = report.summary()
+        if budget:
+            f = data["falsification"]
+            text += (f"\nfalsification ({f['evaluations']} simulations): best violation {f['violation']:.3e} "
+                     f"({'BROKEN' if f['broken'] else 'not broken'})")
+        click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+        if not report.passed or (budget and data["falsification"]["broken"]):
+            sys.exit(EXIT_NEGATIVE)
+
+    return validate

@@ -222,7 +222,11 @@ def test_validate_outputs_are_written_together_or_not_at_all(runner, tmp_path, m
     monkeypatch.setattr(_atomic.tempfile, "mkdtemp", no_space)      # the staging folder cannot be made
     res = runner.invoke(main, ["validate", str(LINEAR_CERT), str(LOOP_FILE), "--runs", "2", "--out", str(out)])
     refused(res, "cannot write the outputs into", "No space left on device", "nothing was written")
-    assert snapshot(tmp_path) == {"val": None, "val/arcs.csv": b"an old table"}
+    after = snapshot(tmp_path)
+    # the finished arcs stay as resume state (parts-*/), so that the same command run again resumes;
+    # no output file is written or replaced
+    resume_state = {k for k in after if k.startswith("val/parts-")}
+    assert {k: v for k, v in after.items() if k not in resume_state} == {"val": None, "val/arcs.csv": b"an old table"}
 
 
 def test_a_read_only_summary_is_replaced_together_with_its_arc(runner, tmp_path):

@@ -3,7 +3,8 @@
 The general pipeline: any :class:`~hai_analysis.loop.ClosedLoop` +
 :class:`CertificationProblem` + :class:`CertifySettings` -> :func:`certify`
 -> :class:`SmallGainCertificate` (two samplers) or :class:`Certificate`
-(one sampler); any certificate + its loop -> :func:`verify_certificate` ->
+(one sampler); :func:`certify_two_timer` -> :class:`TwoTimerCertificate` (two
+samplers, one Lyapunov function of both timers, no small gain); any certificate + its loop -> :func:`verify_certificate` ->
 :class:`VerificationReport`; files through :func:`load_certificate`.
 Linear ZOH loops given as matrices: :class:`LinearLoop` +
 :func:`certify_linear` -> :class:`Certificate`.  See ``docs/certify.md``.
@@ -32,6 +33,11 @@ from ._interval import deviation_norm_bound, enclose, jacobian_enclosure
 from ._pipeline import certify
 from ._verify_general import verify_certificate
 from ._files import CERTIFICATE_KINDS, load_certificate
+from ._two_timer import TwoTimerLMI, TwoTimerSystem
+from ._tt_certificate import TwoTimerCertificate
+from ._tt_lyapunov import TwoTimerLyapunov
+from ._tt_pipeline import certify_two_timer
+from ._tt_verify import verify_two_timer
 
 __all__ = [
     "FORMAT_VERSION", "SCHEMA_PATH", "Certificate", "certify_linear", "emulation_data", "classic_loops",
@@ -44,4 +50,6 @@ __all__ = [
     "deviation_norm_bound", "enclose", "jacobian_enclosure", "verify_certificate",
     "CERTIFICATE_KINDS", "load_certificate", "equilibrium_of", "dense_blocks", "problem_blocks", "BlockLyapunov",
     "CertificateLyapunov", "linear_loop_from", "linear_loop_of", "Reduction", "linearise", "manifold_defect",
+    "TwoTimerLMI", "TwoTimerSystem", "TwoTimerCertificate", "TwoTimerLyapunov", "certify_two_timer",
+    "verify_two_timer",
 ]

@@ -8,11 +8,13 @@ from .._errors import CertificateError
 from ._certificate import Certificate
 from ._json_file import load_json
 from ._sg_certificate import SG_KIND, SmallGainCertificate
+from ._tt_certificate import TT_KIND, TwoTimerCertificate
 
 __all__ = ["load_certificate", "CERTIFICATE_KINDS"]
 
-#: Kinds of certificate files: the two-block small-gain certificate and the two linear-loop methods.
-CERTIFICATE_KINDS = (SG_KIND, "linear-closed-form", "linear-tight")
+#: Kinds of certificate files: the two-block small-gain certificate, the two-timer certificate and the
+#: linear-loop methods.
+CERTIFICATE_KINDS = (SG_KIND, TT_KIND, "linear-closed-form", "linear-tight", "linear-lifted")
 
 
 def load_certificate(path: str | Path):
@@ -20,7 +22,7 @@ def load_certificate(path: str | Path):
 
     Returns
     -------
-    SmallGainCertificate or Certificate
+    SmallGainCertificate, TwoTimerCertificate or Certificate
 
     Raises
     ------
@@ -31,6 +33,8 @@ def load_certificate(path: str | Path):
     try:
         if data.get("kind") == SG_KIND:
             return SmallGainCertificate.from_dict(data)
+        if data.get("kind") == TT_KIND:
+            return TwoTimerCertificate.from_dict(data)
         if "kind" in data:
             raise CertificateError(f"unknown certificate kind {data['kind']!r}; kinds: {', '.join(CERTIFICATE_KINDS)}")
         if "method" in data:

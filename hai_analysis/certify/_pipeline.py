@@ -38,7 +38,7 @@ from ._status import solver_record
 from ._status import CertificateStatus
 from ._two_block import best_block, small_gain, trigger_form
 
-__all__ = ["certify", "equilibrium_of", "sublevel", "decay_rate"]
+__all__ = ["certify", "equilibrium_of", "sublevel", "decay_rate", "prepare_blocks"]
 
 
 def sublevel(region: dict, rho: float) -> float:
@@ -138,6 +138,34 @@ def certify(loop, problem: CertificationProblem | None = None, settings: Certify
         progress(0, expect=(1 if taus_req or not two else 1 + settings.tau_steps)
                  + (len(settings.front_grid) if two and settings.front else 0))
     t0 = time.perf_counter()
+    prep = prepare_blocks(loop, problem, settings, t0)
+    if isinstance(prep, SmallGainCertificate):
+        return prep
+    base, data, oc, p, op = prep
+    if data.commander is None:
+        if problem.mode == "check":
+            return SmallGainCertificate(
+                CertificateStatus.NOT_CERTIFIED,
+                "check mode for a one-sampler loop: the linear-loop certificates cover inter-sample intervals in "
+                "(0, tau*], and the model's own trigger may wait longer; use design mode (sample at most tau* "
+                "after the previous sample)", timings={"total_s": time.perf_counter() - t0}, **base)
+        cert = _one_sampler(loop, oc, op, p, data, problem, settings, base["model"])
+        if progress is not None:
+            progress()
+        return cert
+    return _two_samplers(loop, data, problem, settings, base, taus_req, t0, oc, p, progress)
+
+
+def prepare_blocks(loop, problem: CertificationProblem, settings: CertifySettings, t0: float):
+    """Steps 1-4 of :func:`certify`: the set, offsets, invariance and the two linear blocks.
+
+    Returns
+    -------
+    SmallGainCertificate or tuple
+        A negative certificate (the set is not invariant, no blocks, check mode fails), or
+        ``(base, data, oc, p, op)``: the record every certificate of the loop carries, the
+        :class:`BlockData`, the offset coordinates, the parameter vector and the operating point.
+    """
     p = loop.param_values(problem.params)
     op = equilibrium_of(loop, problem, p)
     from ..loop import offset_coordinates
@@ -181,17 +209,7 @@ def certify(loop, problem: CertificationProblem | None = None, settings: Certify
         fail = _check_mode(loop, oc, p, settings.check_times[min(1, len(settings.check_times) - 1)])
         if fail is not None:
             return negative(CertificateStatus.NOT_CERTIFIED, fail[0], witness=fail[1])
-    if data.commander is None:
-        if problem.mode == "check":
-            return negative(CertificateStatus.NOT_CERTIFIED,
-                            "check mode for a one-sampler loop: the linear-loop certificates cover inter-sample "
-                            "intervals in (0, tau*], and the model's own trigger may wait longer; use design mode "
-                            "(sample at most tau* after the previous sample)")
-        cert = _one_sampler(loop, oc, op, p, data, problem, settings, model)
-        if progress is not None:
-            progress()
-        return cert
-    return _two_samplers(loop, data, problem, settings, base, taus_req, t0, oc, p, progress)
+    return base, data, oc, p, op
 
 
 def _one_sampler(loop, oc, op, p, data, problem, settings, model):

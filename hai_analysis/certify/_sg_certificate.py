@@ -86,8 +86,40 @@ def _check_certified_structure(data: dict) -> None:
         raise CertificateError("'taus' must give a positive number for samplers 'plant' and 'commander'")
 
 
+class TwoSamplerFile:
+    """What every two-sampler certificate file offers: status, the taus by sampler, save and load."""
+
+    @property
+    def certified(self) -> bool:
+        """Whether the status is CERTIFIED."""
+        return self.status is CertificateStatus.CERTIFIED
+
+    @property
+    def tau_p_star(self) -> float | None:
+        """Certified tau of the plant sampler (``taus["plant"]``)."""
+        return self.taus.get("plant")
+
+    @property
+    def tau_c_star(self) -> float | None:
+        """Certified tau of the commander sampler (``taus["commander"]``)."""
+        return self.taus.get("commander")
+
+    def save(self, path: str | Path) -> Path:
+        """Write JSON atomically."""
+        return save_json(self.to_dict(), path)
+
+    @classmethod
+    def load(cls, path: str | Path):
+        """Read and validate a certificate file of this kind."""
+        data = load_json(path)
+        try:
+            return cls.from_dict(data)
+        except CertificateError as exc:
+            raise CertificateError(f"{path}: {exc}") from None
+
+
 @dataclass(frozen=True)
-class SmallGainCertificate:
+class SmallGainCertificate(TwoSamplerFile):
     """Outcome of :func:`~hai_analysis.certify.certify` for a two-sampler loop.
 
     Attributes
@@ -145,20 +177,6 @@ class SmallGainCertificate:
     format_version: str = SG_FORMAT_VERSION
     kind: str = SG_KIND
 
-    @property
-    def certified(self) -> bool:
-        """Whether the status is CERTIFIED."""
-        return self.status is CertificateStatus.CERTIFIED
-
-    @property
-    def tau_p_star(self) -> float | None:
-        """Certified tau of the plant sampler (``taus["plant"]``)."""
-        return self.taus.get("plant")
-
-    @property
-    def tau_c_star(self) -> float | None:
-        """Certified tau of the commander sampler (``taus["commander"]``)."""
-        return self.taus.get("commander")
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (arrays as nested lists)."""
@@ -185,18 +203,6 @@ class SmallGainCertificate:
         kw = {k: data[k] for k in SG_REQUIRED_KEYS if k not in ("status", "margins")}
         return cls(status=status, margins=margins, **kw)
 
-    def save(self, path: str | Path) -> Path:
-        """Write JSON atomically."""
-        return save_json(self.to_dict(), path)
-
-    @classmethod
-    def load(cls, path: str | Path) -> "SmallGainCertificate":
-        """Read and validate a certificate file."""
-        data = load_json(path)
-        try:
-            return cls.from_dict(data)
-        except CertificateError as exc:
-            raise CertificateError(f"{path}: {exc}") from None
 
     def summary(self) -> str:
         """Short human-readable statement of the claim (or of why there is none)."""

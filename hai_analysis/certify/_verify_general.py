@@ -25,6 +25,7 @@ by extracting its linear loop and running the linear verifier.
 from __future__ import annotations
 
 import json
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
@@ -32,8 +33,8 @@ import numpy as np
 from ._lyapunov import CertificateLyapunov
 from ._pipeline import certify, decay_rate, sublevel
 from ._problem import CertificationProblem, CertifySettings
-from ._rational import exact_positive_definite
-from ._two_block import LinearBlock, UncertainInput, block_margins, lmi_flow_matrix, trigger_form
+from ._rational import exact_positive_definite, frac_add, frac_matmul, frac_scale, frac_T, to_fractions
+from ._two_block import LinearBlock, UncertainInput, block_margins, trigger_form
 from ._verify import Check, VerificationReport
 
 __all__ = ["verify_certificate", "MATRIX_TOL", "FALSIFICATION_TOL", "EXACT_MAX_ROWS", "IPOPT_STARTS"]
@@ -78,25 +79,59 @@ def _same_block(stored: LinearBlock, block: LinearBlock, rec: dict, coords) -> b
             and c.get("decoupled") == coords.decoupled)
 
 
+def _frac_flow(block: LinearBlock, Q, dP, a: Fraction, beta: Fraction, lam) -> list:
+    """``-M`` of :func:`lmi_flow_matrix` in exact rational arithmetic, symmetrised exactly."""
+    n, m = block.n, block.n_other
+    F, N = to_fractions(block.F), to_fractions(block.N)
+    size = n + m
+    S = [[Fraction(0)] * size for _ in range(size)]
+    for i, u in enumerate(block.uncertain):
+        G = to_fractions(u.G)
+        S = frac_add(S, frac_matmul(frac_T(G), G), Fraction(float(lam[i])) * Fraction(u.delta) ** 2)
+    top = frac_add(frac_add(frac_add(dP, frac_matmul(frac_T(F), Q)), frac_matmul(Q, F)), Q, a)
+    QN = frac_matmul(Q, N)
+    rows = [top[r] + QN[r] for r in range(n)]
+    NQ = frac_T(QN)
+    rows += [NQ[r] + [(-beta if r == c else Fraction(0)) for c in range(m)] for r in range(m)]
+    rows = [[rows[r][c] + S[r][c] for c in range(size)] for r in range(size)]
+    if block.uncertain:
+        E = to_fractions(np.hstack([u.E for u in block.uncertain]))
+        L = [Fraction(float(lam[i])) for i, u in enumerate(block.uncertain) for _ in range(u.E.shape[1])]
+        QE = frac_matmul(Q, E)
+        k = len(L)
+        rows = [rows[r] + (QE[r] if r < n else [Fraction(0)] * k) for r in range(size)]
+        EQ = frac_T(QE)
+        rows += [EQ[r] + [Fraction(0)] * m + [(-L[r] if r == c else Fraction(0)) for c in range(k)] for r in range(k)]
+    half = Fraction(1, 2)
+    return [[-(rows[r][c] + rows[c][r]) * half for c in range(len(rows))] for r in range(len(rows))]
+
+
 def _exact(block: LinearBlock, rec: dict, P) -> tuple | None:
-    """First failing claim in exact rational arithmetic, or None."""
-    for k, Pk in enumerate(P):
-        mats = [(f"P_{k} - I", Pk - np.eye(len(Pk)))]
+    """First failing claim in exact rational arithmetic (every stored float is a dyadic rational), or None."""
+    n = block.n
+    Pf = [to_fractions(Pk) for Pk in P]
+    eye = [[Fraction(int(r == c)) for c in range(n)] for r in range(n)]
+    keep = [Fraction(int(v)) for v in np.diag(block.J)]
+    P0_kept = [[Pf[0][r][c] * keep[r] * keep[c] for c in range(n)] for r in range(n)]
+    for k, Pk in enumerate(Pf):
+        mats = [(f"P_{k} - I", frac_add(Pk, eye, Fraction(-1)))]
         if k:
-            mats.append((f"jump at eta_{k}", Pk - block.J.T @ P[0] @ block.J))
+            mats.append((f"jump at eta_{k}", frac_add(Pk, P0_kept, Fraction(-1))))
         for label, M in mats:
-            if len(M) <= EXACT_MAX_ROWS:
+            if n <= EXACT_MAX_ROWS:
                 ok, why = exact_positive_definite(M)
                 if not ok:
                     return label, why
-    h = float(rec["tau"]) / (len(P) - 1)
+    if n + block.n_other + sum(u.E.shape[1] for u in block.uncertain) > EXACT_MAX_ROWS:
+        return None
+    inv_h = Fraction(len(P) - 1) / Fraction(float(rec["tau"]))
+    a, beta = Fraction(float(rec["a"])), Fraction(float(rec["beta"]))
     for k in range(len(P) - 1):
-        for end, Q in (("start", P[k]), ("end", P[k + 1])):
-            M = -lmi_flow_matrix(block, Q, (P[k + 1] - P[k]) / h, float(rec["a"]), float(rec["beta"]), rec["lambda"])
-            if len(M) <= EXACT_MAX_ROWS:
-                ok, why = exact_positive_definite(0.5 * (M + M.T))
-                if not ok:
-                    return f"flow segment {k} {end}", why
+        dP = frac_scale(frac_add(Pf[k + 1], Pf[k], Fraction(-1)), inv_h)
+        for end, Q in (("start", Pf[k]), ("end", Pf[k + 1])):
+            ok, why = exact_positive_definite(_frac_flow(block, Q, dP, a, beta, rec["lambda"]))
+            if not ok:
+                return f"flow segment {k} {end}", why
     return None
 
 
@@ -210,7 +245,7 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
 
     Parameters
     ----------
-    cert : SmallGainCertificate or Certificate
+    cert : SmallGainCertificate, TwoTimerCertificate or Certificate
     loop : ClosedLoop
         The model the certificate is about (rebuilt from the certificate's
         record by the caller; the fingerprint is compared here).
@@ -230,8 +265,14 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
     from ._certificate import Certificate
     from ._sg_certificate import SmallGainCertificate
 
+    from ._tt_certificate import TwoTimerCertificate
+
     if isinstance(cert, Certificate):
         return _verify_linear(cert, loop, problem)
+    if isinstance(cert, TwoTimerCertificate):
+        from ._tt_verify import verify_two_timer
+
+        return verify_two_timer(cert, loop, problem, settings)
     if not isinstance(cert, SmallGainCertificate):
         return VerificationReport((_check("kind", False, f"not a certificate: {type(cert).__name__}"),))
     problem = problem or CertificationProblem()

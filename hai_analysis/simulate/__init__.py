@@ -2,11 +2,14 @@
 
 The flow is integrated by a CasADi integrator compiled once per system
 (CVODES by default, fixed-step Runge-Kutta as a fallback) on a grid of
-spacing ``max_step``; guards and flow margins are evaluated on whole chunks
-of the grid by mapped CasADi Functions, and each crossing is located to
-``event_tol`` in time before the jump.  See :func:`simulate`.
+spacing ``max_step``; guards and flow margins are screened on blocks of the
+grid by mapped CasADi Functions (only those whose timers have expired), and
+each crossing is located to ``event_tol`` in time before the jump, on the
+dense output by default.  See :func:`simulate`; :func:`simulate_batch`
+advances many missions together.
 """
 
+from ._batch import simulate_batch
 from ._settings import SimulationSettings
 from ._simulator import Simulator, simulate
 from ._system import HybridSystem, JumpComponent
@@ -18,6 +21,7 @@ __all__ = [
     "SimulationSettings",
     "Simulator",
     "simulate",
+    "simulate_batch",
     "HybridTrajectory",
     "TerminationCause",
 ]

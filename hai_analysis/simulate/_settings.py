@@ -80,6 +80,12 @@ class SimulationSettings:
         Runge-Kutta steps per grid interval (``"rk"`` only).
     max_num_steps : int
         Internal CVODES steps allowed per integrator call.
+    event_location : {"dense", "reintegrate"}
+        How an event is located in its grid interval: ``"dense"`` (default)
+        on the cubic Hermite interpolant of the state, then one integration
+        to the crossing and a Newton check; ``"reintegrate"`` (the reference)
+        by Illinois iteration re-integrating from the grid point, 6–16
+        integrations per event.  Both stop within ``event_tol``.
     multistep : {"adams", "bdf"}
         CVODES method family.  ``"adams"`` (default) needs about half the
         steps of BDF on the non-stiff loops of this toolkit at the same
@@ -106,8 +112,12 @@ class SimulationSettings:
     rk_substeps: int = DEFAULT_RK_SUBSTEPS
     max_num_steps: int = DEFAULT_MAX_NUM_STEPS
     multistep: str = "adams"
+    # ---- simulation engine options (engine block; validated by _check_engine_options) ----
+    event_location: str = "dense"
+    # ---- end of the engine block ----
 
     def __post_init__(self) -> None:
+        _check_engine_options(self)
         if self.integrator not in INTEGRATORS:
             raise ParameterError(
                 f"integrator must be one of {', '.join(repr(i) for i in INTEGRATORS)}; got {self.integrator!r}"
@@ -143,3 +153,18 @@ class SimulationSettings:
         object.__setattr__(
             self, "max_num_steps", _positive_int("max_num_steps", self.max_num_steps, 1, int_hint)
         )
+
+
+# ---------------------------------------------------------------- engine block
+#: Event locators (see hai_analysis.simulate._events).
+EVENT_LOCATIONS = ("dense", "reintegrate")
+
+
+def _check_engine_options(settings: "SimulationSettings") -> None:
+    """Validate the simulation-engine options of ``settings``."""
+    if settings.event_location not in EVENT_LOCATIONS:
+        raise ParameterError(
+            f"event_location must be one of {', '.join(repr(e) for e in EVENT_LOCATIONS)}; "
+            f"got {settings.event_location!r}"
+        )
+# ------------------------------------------------------------ end engine block

@@ -1,72 +1,49 @@
 """The compiled hybrid simulator: chunked flows, located events, ordered jumps.
 
-One step of the main loop:
+One step of the main loop (:meth:`Simulator._begin`, ``_chunk``, ``_absorb``):
 
 1. apply every jump that is due (guard ``>= 0``) in ``system.jump_order``,
-   re-evaluating the guards after each jump (jumps have priority over flows);
+   re-evaluating all guards (one compiled call) after each jump (jumps have
+   priority over flows);
 2. integrate a chunk of ``chunk_steps`` grid points with one call of the
-   compiled integrator and evaluate the event function ``psi`` on the whole
-   chunk with one mapped call;
+   compiled integrator and screen it for the first grid point with
+   ``psi >= 0`` (:mod:`._screen`: blocks of points in mapped calls, only
+   the guards and margins whose timers have expired);
 3. at the first grid point with ``psi >= 0`` (a guard became ``>= 0`` or a
-   flow margin ``< 0``), locate the crossing in the last grid interval by a
-   safeguarded Illinois (regula falsi) iteration that re-integrates from the
-   last grid point, to a bracket of width ``event_tol``; the right end
-   (``psi >= 0``) is the event point.  If no guard holds there, the state
-   left ``C`` outside ``D``: stop with ``LEFT_FLOW_SET``.
+   flow margin ``< 0``), locate the crossing in the last grid interval
+   (:mod:`._events`: on the Hermite interpolant with one exact integration
+   and a Newton check by default, by re-integrating Illinois iteration with
+   ``event_location="reintegrate"``); the located point is the event point.
+   If no guard holds there, the state left ``C`` outside ``D``: stop with
+   ``LEFT_FLOW_SET``.
+
+Every compiled Function is called through a :class:`._fastcall.FastCall`
+(zero-copy buffers, one set per thread).  :mod:`._batch` advances many
+missions through the same three steps with batched chunk calls.
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from .._errors import ParameterError, SimulationError
 from ._compiled import CompiledSystem, compiled_for
+from ._events import TIME_ULPS, EventCalls, locate_dense, locate_reintegrate
+from ._fastcall import FastCall, fast_calls
+from ._mission import Arc as _Arc, Mission as _Mission, Stop as _Stop
+from ._outputs import output_evaluator
+from ._screen import Screener
 from ._settings import SimulationSettings
 from ._system import HybridSystem
 from ._trajectory import HybridTrajectory, TerminationCause
 
 __all__ = ["Simulator", "simulate"]
 
-#: Event location keeps a bracket no narrower than this many ulps of ``t``.
-_TIME_ULPS = 8
-#: Illinois iteration: bisect when two steps did not halve the bracket.
-_BRACKET_SHRINK = 0.5
 #: Where the flow leaves C, D is looked for this many event_tol further on.
 _EXIT_PROBE = 4
-#: Illinois rounds that did not halve the bracket before bisection takes over.
-_MAX_SLOW_ROUNDS = 3
-#: Bound on location iterations (bisection alone needs ~log2(max_step/event_tol)).
-_MAX_LOCATE_ITERATIONS = 200
-
-
-class _Stop(Exception):
-    """Internal: ends the main loop with a termination cause."""
-
-    def __init__(self, cause: TerminationCause, detail: str = "") -> None:
-        super().__init__(cause.name)
-        self.cause, self.detail = cause, detail
-
-
-class _Arc:
-    """Growing record of the hybrid arc and of the sample log."""
-
-    def __init__(self, t0: float, x0: np.ndarray) -> None:
-        self.t: list[np.ndarray] = [np.array([t0])]
-        self.j: list[np.ndarray] = [np.array([0])]
-        self.x: list[np.ndarray] = [x0[None, :]]
-        self.jumps: list[tuple[int, float, int, np.ndarray, np.ndarray]] = []
-
-    def flow(self, t: np.ndarray, x: np.ndarray, j: int) -> None:
-        if t.size:
-            self.t.append(t)
-            self.j.append(np.full(t.size, j))
-            self.x.append(x)
-
-    def jump(self, k: int, t: float, j: int, x_before: np.ndarray, x_after: np.ndarray) -> None:
-        self.jumps.append((k, t, j, x_before, x_after))
-        self.flow(np.array([t]), x_after[None, :], j + 1)
 
 
 class Simulator:
@@ -87,6 +64,7 @@ class Simulator:
     >>> sim = Simulator(ball)                                   # doctest: +SKIP
     >>> [sim.run([1.0, 0.0], (0, 3), params={"e": e}).n_jumps
     ...  for e in (0.5, 0.8)]                                   # doctest: +SKIP
+    >>> sim.run_batch([[1.0, 0.0]] * 2, (0, 3), params=[{"e": 0.5}, {"e": 0.8}])  # doctest: +SKIP
     """
 
     def __init__(self, system: HybridSystem, settings: SimulationSettings | None = None) -> None:
@@ -99,6 +77,30 @@ class Simulator:
         self._c: CompiledSystem = compiled_for(system, self.settings)
         order = system.jump_order if system.jump_order is not None else range(len(system.jumps))
         self._order = tuple(order)
+        self._local = threading.local()
+        self._dense = self.settings.event_location == "dense"
+
+    @property
+    def _f(self) -> dict[str, FastCall]:
+        """The zero-copy calls of this thread (made on first use in each thread)."""
+        calls = getattr(self._local, "calls", None)
+        if calls is None:
+            c = self._c
+            funs = {"chunk": c.chunk, "point": c.point, "sets": c.sets,
+                    "guards": c.guard_vec, "flow": c.flow, "psi_rate": c.psi_rate, "psi_hermite": c.psi_hermite}
+            funs.update({f"jump{k}": g for k, g in enumerate(c.jump_maps)})
+            # pure SX graphs cannot fail to evaluate: their return flag is not checked
+            pure = frozenset(n for n in funs if c.is_sx and n not in ("chunk", "point") and not n.startswith("jump"))
+            calls = self._local.calls = fast_calls(funs, pure)
+        return calls
+
+    @property
+    def _screener(self) -> Screener:
+        """The chunk screen of this thread (made on first use in each thread)."""
+        screener = getattr(self._local, "screener", None)
+        if screener is None:
+            screener = self._local.screener = Screener(self._c)
+        return screener
 
     # ---------------------------------------------------------------- inputs
     def _inputs(
@@ -125,26 +127,56 @@ class Simulator:
                 )
         return x, t0, tf, p
 
+    def _mission(self, x: np.ndarray, t0: float, tf: float, p: np.ndarray) -> _Mission:
+        f = self._f
+        point = lambda ta, tau, xa: self._point(ta, tau, xa, p)  # noqa: E731
+        flow = lambda t, x: f["flow"](t, x, p)[0].copy()  # noqa: E731
+
+        def psi_rate(t: float, x: np.ndarray) -> tuple[float, float, np.ndarray]:
+            res = f["psi_rate"](t, x, p)
+            return float(res[0][0]), float(res[0][1]), res[1].copy()
+
+        def psi_hermite(theta, ta, h, xa, fa, xb, fb) -> float:
+            return float(f["psi_hermite"](theta, ta, h, xa, fa, xb, fb, p)[0][0])
+
+        return _Mission(x, t0, tf, p, EventCalls(point, flow, psi_rate, psi_hermite))
+
     # ------------------------------------------------------------ primitives
     def _point(self, ta: float, tau: float, xa: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """Flow from ``(ta, xa)`` for ``tau``; returns the state and ``psi`` there."""
+        f = self._f
+        pt = f["point"]
+        pt.args[0][:] = xa
+        pt.args[2][0], pt.args[2][1], pt.args[2][2:] = ta, tau, p
         try:
-            xf = np.asarray(self._c.point(x0=xa, p=np.r_[ta, tau, p])["xf"], dtype=float).reshape(-1)
+            pt.evaluate()
         except RuntimeError as err:
             raise _Stop(TerminationCause.STEP_FAILURE, _short(err)) from None
-        if not np.all(np.isfinite(xf)):
+        xf = pt.res[0].copy()
+        if not np.isfinite(xf).all():
             return xf, np.nan
-        return xf, float(self._c.sets(ta + tau, xf, p)[2])
+        return xf, float(f["sets"](ta + tau, xf, p)[2][0])
 
     def _chunk(self, t: float, h: float, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Stop | None]:
         """Grid times, states (rows) and psi of one chunk; a failure truncates it."""
-        grid_t = t + h * self._c.grid
+        ch = self._f["chunk"]
+        ch.args[0][:] = x
+        ch.args[2][0], ch.args[2][1], ch.args[2][2:] = t, h, p
         try:
-            xs = np.asarray(self._c.chunk(x0=x, p=np.r_[t, h, p])["xf"], dtype=float).reshape(x.size, -1).T
+            ch.evaluate()
         except RuntimeError as err:
             return self._stepwise(t, h, x, p, err)
+        xs = ch.res[0].reshape(-1, x.size).copy()
+        grid_t = t + h * self._c.grid
+        return self._screen(grid_t, xs, lambda xs_ok: self._screener.chunk(grid_t, xs_ok, p))
+
+    def _screen(self, grid_t: np.ndarray, xs: np.ndarray, psi_of) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Stop | None]:
+        """Screen values of a chunk (``psi_of(states with non-finite rows zeroed)``, see :mod:`._screen`).
+
+        The chunk is cut at the first non-finite state or screen value.
+        """
         finite = np.all(np.isfinite(xs), axis=1)
-        psi = np.asarray(self._c.psi_map(grid_t[None, :], np.where(finite, xs.T, 0.0), p), dtype=float).reshape(-1)
+        psi = psi_of(np.where(finite[:, None], xs, 0.0))
         bad = ~finite | np.isnan(psi)
         if not bad.any():
             return grid_t, xs, psi, None
@@ -176,103 +208,90 @@ class Simulator:
         xs_arr = np.array(xs).reshape(len(xs), x.size)
         return np.array(ts), xs_arr, np.array(psis), stop
 
-    def _locate(
-        self, ta: float, xa: np.ndarray, psi_a: float, tb: float, xb: np.ndarray, psi_b: float, p: np.ndarray
-    ) -> tuple[float, np.ndarray]:
-        """Shrink ``[ta, tb]`` (psi < 0 at ta, >= 0 at tb) to ``event_tol``; return the right end."""
-        tol = max(self.settings.event_tol, _TIME_ULPS * np.spacing(max(abs(ta), abs(tb), 1.0)))
-        lo, f_lo, hi, f_hi, x_hi = 0.0, psi_a, tb - ta, psi_b, xb
-        last_side, widths, slow = 0, [np.inf, np.inf], 0
-        for _ in range(_MAX_LOCATE_ITERATIONS):
-            width = hi - lo
-            if width <= tol:
-                break
-            m = lo + width / 2
-            slow += width > _BRACKET_SHRINK * widths[-2]
-            # kinks of min/max guards defeat regula falsi: after a few slow
-            # rounds, plain bisection (at most log2(max_step / event_tol) calls)
-            if slow < _MAX_SLOW_ROUNDS and f_hi != f_lo and np.isfinite(f_hi - f_lo) and width <= _BRACKET_SHRINK * widths[-2]:
-                # Illinois step, kept tol/2 inside the bracket (a zero at an end
-                # then closes the bracket in one more evaluation)
-                m = hi - f_hi * width / (f_hi - f_lo)
-            m = min(max(m, lo + tol / 2), hi - tol / 2)
-            widths = [widths[-1], width]
-            x_m, f_m = self._point(ta, m, xa, p)
-            if not np.isfinite(f_m) or f_m >= 0:  # non-finite counts as "past the event"
-                hi, f_hi, x_hi = m, (f_m if np.isfinite(f_m) else f_hi), x_m
-                if last_side == 1:
-                    f_lo /= 2
-                last_side = 1
-            else:
-                lo, f_lo = m, f_m
-                if last_side == -1:
-                    f_hi /= 2
-                last_side = -1
-        return ta + hi, x_hi
+    def _locate(self, m: _Mission, ta: float, xa: np.ndarray, psi_a: float, tb: float, xb: np.ndarray,
+                psi_b: float) -> tuple[float, np.ndarray]:
+        """The event point in ``[ta, tb]`` (psi < 0 at ta, >= 0 at tb) by the configured locator."""
+        if self._dense:
+            return locate_dense(m.events, self.settings.event_tol, ta, xa, psi_a, tb, xb, psi_b)
+        return locate_reintegrate(m.events.point, self.settings.event_tol, ta, xa, psi_a, tb, xb, psi_b)
 
     # -------------------------------------------------------------- the loop
-    def _jump_all_due(self, arc: _Arc, t: float, x: np.ndarray, j: int, p: np.ndarray) -> tuple[np.ndarray, int]:
+    def _guards(self, t: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return self._f["guards"](t, x, p)[0]
+
+    def _jump_all_due(self, m: _Mission) -> None:
         """Apply due jumps in ``jump_order`` until no guard holds (or max_jumps)."""
-        c, max_jumps = self._c, self.settings.max_jumps
-        jumped = True
+        max_jumps, jumped, t, p = self.settings.max_jumps, True, m.t, m.p
+        d = self._guards(t, m.x, p)
         while jumped:  # passes over jump_order until a whole pass finds no guard >= 0
             jumped = False
             for k in self._order:
-                if float(c.guards[k](t, x, p)) < 0:
+                if d[k] < 0:
                     continue
-                if j >= max_jumps:
+                if m.j >= max_jumps:
                     raise _Stop(TerminationCause.MAX_JUMPS, f"{max_jumps} jumps taken by t = {t:.17g}")
-                x_new = np.asarray(c.jump_maps[k](t, x, p), dtype=float).reshape(-1)
-                arc.jump(k, t, j, x, x_new)
-                x, j, jumped = x_new, j + 1, True
-                if not np.all(np.isfinite(x)):
-                    raise _Stop(TerminationCause.NON_FINITE_STATE, f"jump map '{self.system.jumps[k].name}' returned {x}")
-        return x, j
+                x_new = self._f[f"jump{k}"](t, m.x, p)[0].copy()
+                m.arc.jump(k, t, m.j, m.x, x_new)
+                m.x, m.j, jumped = x_new, m.j + 1, True
+                if not np.all(np.isfinite(m.x)):
+                    raise _Stop(TerminationCause.NON_FINITE_STATE, f"jump map '{self.system.jumps[k].name}' returned {m.x}")
+                d = self._guards(t, m.x, p)
 
     def _in_jump_set(self, t: float, x: np.ndarray, p: np.ndarray) -> bool:
-        return any(float(g(t, x, p)) >= 0 for g in self._c.guards)
+        return bool(np.any(self._guards(t, x, p) >= 0))
 
     def _outside_flow_set(self, t: float, x: np.ndarray, p: np.ndarray) -> bool:
-        return self._c.n_margins > 0 and bool(np.any(np.asarray(self._c.sets(t, x, p)[1], dtype=float) < 0))
+        return self._c.n_margins > 0 and bool(np.any(self._f["sets"](t, x, p)[1] < 0))
 
-    def _integrate(self, arc: _Arc, t: float, tf: float, x: np.ndarray, p: np.ndarray) -> None:
-        settings, j = self.settings, 0
-        span = settings.max_step * settings.chunk_steps
+    def _begin(self, m: _Mission) -> float | None:
+        """Jumps due at ``m.t``, then the length of the next chunk (``None``: horizon reached)."""
+        self._jump_all_due(m)
+        if self._outside_flow_set(m.t, m.x, m.p):
+            raise _Stop(TerminationCause.LEFT_FLOW_SET, f"x = {m.x} at t = {m.t:.17g} is in neither C nor D")
+        if m.tf - m.t <= TIME_ULPS * np.spacing(max(abs(m.tf), 1.0)):
+            return None
+        return min(self.settings.max_step * self.settings.chunk_steps, m.tf - m.t)
+
+    def _absorb(self, m: _Mission, h: float, chunk: tuple[np.ndarray, np.ndarray, np.ndarray, _Stop | None]) -> None:
+        """Record a chunk up to its first event, locate that event and move ``m`` there."""
+        grid_t, xs, psi, stop = chunk
+        t, x, p = m.t, m.x, m.p
+        if h == m.tf - t and grid_t.size == self._c.grid.size:
+            grid_t[-1] = m.tf
+        hits = np.flatnonzero(psi >= 0)
+        if hits.size == 0:
+            m.arc.flow(grid_t, xs, m.j)
+            if stop is not None:
+                raise stop
+            if grid_t.size:
+                m.t, m.x = float(grid_t[-1]), xs[-1]
+            return
+        i = int(hits[0])
+        m.arc.flow(grid_t[:i], xs[:i], m.j)
+        ta, xa = (float(grid_t[i - 1]), xs[i - 1]) if i else (t, x)
+        psi_a = float(self._f["sets"](ta, xa, p)[2][0])  # the screen is exact only where psi >= 0
+        t, x = self._locate(m, ta, xa, min(psi_a, 0.0), float(grid_t[i]), xs[i], float(psi[i]))
+        if not np.all(np.isfinite(x)):
+            raise _Stop(TerminationCause.NON_FINITE_STATE, f"non-finite state after t = {ta:.17g}")
+        if not self._in_jump_set(t, x, p):
+            # outside C but not (yet) in D: tolerate a sliver of width
+            # _EXIT_PROBE * event_tol left by rounding where the boundaries of C and D meet
+            t_probe = t + _EXIT_PROBE * self.settings.event_tol
+            x_probe, _ = self._point(ta, t_probe - ta, xa, p)
+            if not (np.all(np.isfinite(x_probe)) and self._in_jump_set(t_probe, x_probe, p)):
+                m.arc.flow(np.array([t]), x[None, :], m.j)
+                raise _Stop(TerminationCause.LEFT_FLOW_SET, f"the flow left C at t = {t:.17g} (x = {x}) outside D")
+            t, x = t_probe, x_probe
+        m.arc.flow(np.array([t]), x[None, :], m.j)
+        m.t, m.x = t, x
+
+    def _integrate(self, m: _Mission) -> None:
+        """Advance one mission to its horizon (or until a :class:`_Stop`)."""
         while True:
-            x, j = self._jump_all_due(arc, t, x, j, p)
-            if self._outside_flow_set(t, x, p):
-                raise _Stop(TerminationCause.LEFT_FLOW_SET, f"x = {x} at t = {t:.17g} is in neither C nor D")
-            if tf - t <= _TIME_ULPS * np.spacing(max(abs(tf), 1.0)):
+            h = self._begin(m)
+            if h is None:
                 return
-            h = min(span, tf - t)
-            grid_t, xs, psi, stop = self._chunk(t, h, x, p)
-            if h == tf - t and grid_t.size == self._c.grid.size:
-                grid_t[-1] = tf
-            hits = np.flatnonzero(psi >= 0)
-            if hits.size == 0:
-                arc.flow(grid_t, xs, j)
-                if stop is not None:
-                    raise stop
-                if grid_t.size:
-                    t, x = float(grid_t[-1]), xs[-1]
-                continue
-            i = int(hits[0])
-            arc.flow(grid_t[:i], xs[:i], j)
-            ta, xa = (float(grid_t[i - 1]), xs[i - 1]) if i else (t, x)
-            psi_a = float(psi[i - 1]) if i else float(self._c.sets(t, x, p)[2])
-            t, x = self._locate(ta, xa, min(psi_a, 0.0), float(grid_t[i]), xs[i], float(psi[i]), p)
-            if not np.all(np.isfinite(x)):
-                raise _Stop(TerminationCause.NON_FINITE_STATE, f"non-finite state after t = {ta:.17g}")
-            if not self._in_jump_set(t, x, p):
-                # outside C but not (yet) in D: tolerate a sliver of width
-                # _EXIT_PROBE * event_tol left by rounding where the boundaries of C and D meet
-                t_probe = t + _EXIT_PROBE * self.settings.event_tol
-                x_probe, _ = self._point(ta, t_probe - ta, xa, p)
-                if not (np.all(np.isfinite(x_probe)) and self._in_jump_set(t_probe, x_probe, p)):
-                    arc.flow(np.array([t]), x[None, :], j)
-                    raise _Stop(TerminationCause.LEFT_FLOW_SET, f"the flow left C at t = {t:.17g} (x = {x}) outside D")
-                t, x = t_probe, x_probe
-            arc.flow(np.array([t]), x[None, :], j)
+            self._absorb(m, h, self._chunk(m.t, h, m.x, m.p))
 
     def run(
         self,
@@ -301,29 +320,41 @@ class Simulator:
         HybridTrajectory
             See :func:`simulate`, which this method implements.
         """
-        x, t0, tf, p = self._inputs(x0, t_span, params)
-        arc = _Arc(t0, x)
-        cause, detail = TerminationCause.END_OF_HORIZON, ""
+        m = self._mission(*self._inputs(x0, t_span, params))
         try:
-            self._integrate(arc, t0, tf, x, p)
+            self._integrate(m)
         except _Stop as stop:
-            cause, detail = stop.cause, stop.detail
-        traj = self._trajectory(arc, p, cause, detail)
-        if throw and cause is not TerminationCause.END_OF_HORIZON:
-            raise SimulationError(f"simulation of '{self.system.name}' ended early ({cause.name}): {traj.message}")
+            m.cause, m.detail = stop.cause, stop.detail
+        return self._finish(m, throw)
+
+    def run_batch(
+        self,
+        x0s: Sequence[Sequence[float]],
+        t_span: float | Sequence[float],
+        *,
+        params: Sequence[Mapping[str, float] | Sequence[float] | None] | None = None,
+        threads: int | None = None,
+        throw: bool = False,
+    ) -> list[HybridTrajectory]:
+        """Simulate many missions together; see :func:`~hai_analysis.simulate.simulate_batch`."""
+        from ._batch import run_batch
+
+        return run_batch(self, x0s, t_span, params=params, threads=threads, throw=throw)
+
+    def _finish(self, m: _Mission, throw: bool) -> HybridTrajectory:
+        traj = self._trajectory(m.arc, m.p, m.cause, m.detail)
+        if throw and m.cause is not TerminationCause.END_OF_HORIZON:
+            raise SimulationError(f"simulation of '{self.system.name}' ended early ({m.cause.name}): {traj.message}")
         return traj
 
     def _trajectory(self, arc: _Arc, p: np.ndarray, cause: TerminationCause, detail: str) -> HybridTrajectory:
         sys_ = self.system
         t, j, x = np.concatenate(arc.t), np.concatenate(arc.j), np.concatenate(arc.x, axis=0)
-        y = np.zeros((t.size, len(sys_.output_names)))
-        if sys_.outputs is not None and t.size and y.shape[1]:
-            y = np.asarray(sys_.outputs.map(t.size)(t[None, :], x.T, p), dtype=float).reshape(-1, t.size).T
         log = arc.jumps
         n_x = sys_.n_x
         message = f"{cause.message} (t = {t[-1]:.17g}, j = {j[-1]})" + (f": {detail}" if detail else "")
         return HybridTrajectory(
-            t=t, j=j, x=x, y=y,
+            t=t, j=j, x=x, y=None, output_fn=output_evaluator(sys_),
             state_names=sys_.state_names, output_names=sys_.output_names,
             param_names=sys_.param_names, params=p,
             component_names=tuple(jc.name for jc in sys_.jumps),

@@ -86,8 +86,10 @@ class HybridTrajectory:
         Jump counter of each point.
     x : numpy.ndarray, shape (N, n_x)
         States.
-    y : numpy.ndarray, shape (N, n_y)
-        Outputs (``n_y = 0`` when the system has none).
+    y : numpy.ndarray, shape (N, n_y), or None
+        Outputs (``n_y = 0`` when the system has none).  ``None`` with an
+        ``output_fn``: evaluated on first access (the simulator's default,
+        so that a run pays for outputs only when they are read).
     state_names, output_names, param_names : tuple of str
         Names of the columns of ``x``, ``y`` and of ``params``.
     params : numpy.ndarray
@@ -106,6 +108,10 @@ class HybridTrajectory:
         Human-readable account of the end.
     system_name : str
         Name of the simulated system.
+    output_fn : OutputEvaluator, optional
+        Evaluates the outputs when ``y`` is ``None``
+        (:class:`~hai_analysis.simulate._outputs.OutputEvaluator`: an object
+        with ``evaluate(t, x, p, column=None)``); not saved and not compared.
 
     Examples
     --------
@@ -139,8 +145,12 @@ class HybridTrajectory:
     termination: TerminationCause = TerminationCause.END_OF_HORIZON
     message: str = ""
     system_name: str = ""
+    output_fn: Any = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        lazy = self.y is None and self.output_fn is not None and len(self.output_names) > 0
+        if self.y is None:
+            object.__setattr__(self, "y", np.zeros((np.size(self.t), len(self.output_names))))
         for name in ("state_names", "output_names", "param_names", "component_names"):
             object.__setattr__(self, name, tuple(str(s) for s in getattr(self, name)))
         n_x = len(self.state_names)
@@ -161,6 +171,38 @@ class HybridTrajectory:
             )
         if not isinstance(self.termination, TerminationCause):
             object.__setattr__(self, "termination", TerminationCause[str(self.termination)])
+        if lazy:
+            object.__delattr__(self, "y")  # evaluated by __getattr__ on first access
+
+    def __getattr__(self, name: str) -> Any:
+        # only called when normal lookup fails: the lazy outputs
+        if name != "y" or "output_fn" not in self.__dict__:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        y = _frozen(self.output_fn.evaluate(self.t, self.x, self.params), float, 2)
+        object.__setattr__(self, "y", y)
+        return y
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = {k: v for k, v in self.__dict__.items() if k != "_columns"}
+        state["y"], state["output_fn"] = self.y, None
+        return state
+
+    def _outputs_pending(self) -> bool:
+        return "y" not in self.__dict__ and self.output_fn is not None
+
+    def outputs_at(self, index: Any) -> np.ndarray:
+        """Outputs at the arc points selected by ``index`` (a mask, indices or a slice) only.
+
+        Unlike :attr:`y`, this evaluates the outputs on the selected points
+        and nothing else (e.g. ``traj.outputs_at(traj.t >= 30)``).
+
+        Returns
+        -------
+        numpy.ndarray, shape (k, n_y)
+        """
+        if not self._outputs_pending():
+            return np.array(self.y[index])
+        return self.output_fn.evaluate(self.t[index], self.x[index], self.params)
 
     # ------------------------------------------------------------------ access
     @property
@@ -194,8 +236,17 @@ class HybridTrajectory:
         return self.x[:, self._index(self.state_names, name, "a state")]
 
     def output(self, name: str) -> np.ndarray:
-        """Column of ``y`` of the output called ``name``."""
-        return self.y[:, self._index(self.output_names, name, "an output")]
+        """Column of ``y`` of the output called ``name``.
+
+        Before :attr:`y` is read, only this output is evaluated (and kept).
+        """
+        k = self._index(self.output_names, name, "an output")
+        if not self._outputs_pending():
+            return self.y[:, k]
+        columns = self.__dict__.setdefault("_columns", {})
+        if k not in columns:
+            columns[k] = _frozen(self.output_fn.evaluate(self.t, self.x, self.params, column=k), float, 1)
+        return columns[k]
 
     def _component_index(self, component: int | str) -> int:
         if isinstance(component, str):

@@ -1,5 +1,5 @@
 """Validation by simulation: sweeps over missions, tau grids and commander populations on Dask,
-and empirical stability boundaries.
+and empirical stability boundaries; validation of certificates on simulated arcs.
 
 Sweeps: :class:`SweepSpec` (a TOML file of data) -> :func:`run_sweep` ->
 :class:`SweepResult` (a Parquet table with summaries and figures).
@@ -19,7 +19,10 @@ from ._boundary import (
 )
 from ._cert_validation import PATTERNS, U_TOL, falsify_certificate, validate_certificate
 from ._linear_validation import validate_linear_certificate
-from ._validate_any import validate_any
+from ._validate_any import validate_any, validation_parts
+from ._arc_parts import ArcParts
+from ._cost import CostEstimate
+from ._outdir import PartFileWarning
 from ._sweep import DEFAULT_LOCAL_MODE, LOCAL_MODES, run_sweep
 from ._validation_report import ArcResult, ValidationReport
 from ._sweep_plots import plot_convergence, plot_samples_saved
@@ -36,6 +39,10 @@ __all__ = [
     "validate_certificate",
     "validate_linear_certificate",
     "validate_any",
+    "validation_parts",
+    "ArcParts",
+    "CostEstimate",
+    "PartFileWarning",
     "BOUNDARY_GRID_POINTS",
     "DECAY_FRACTION",
     "EQUILIBRIUM_TOL",

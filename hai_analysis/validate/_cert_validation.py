@@ -36,7 +36,10 @@ import numpy as np
 from .._errors import ParameterError
 from ..loop import check_dwell_time
 from ..simulate import SimulationSettings, Simulator
+from ._arc_parts import ARC_BATCH, ArcParts
 from ._cert_loops import CertificateContext, context_for
+from ._cost import validation_cost
+from ._interrupt import check_interrupted, sigint_guard
 from ._validation_report import ArcResult, ValidationReport
 
 __all__ = ["validate_certificate", "falsify_certificate", "PATTERNS", "U_TOL", "VALIDATION_HORIZON"]
@@ -50,16 +53,23 @@ VALIDATION_HORIZON = 8.0
 RANDOM_PERIOD_MIN = 0.25
 #: Grid spacing of the simulator for validation arcs (s).
 VALIDATION_MAX_STEP = 0.02
+#: Below ``U_RESOLVED * U(0)`` the arc has converged beyond what its integration resolves, and the flow
+#: and jump checks stop (the rate, sandwich and region checks go on).  Measured on 42 s arcs of the
+#: example's two-timer certificate, where ``U`` falls to 1e-15 of its start: with rtol 1e-12, ``U`` rose
+#: between grid points only below ``U / U(0) = 5e-13``; with rtol 1e-13 only below 1e-15.  Small-gain
+#: arcs (8 s) never get there.
+U_RESOLVED = 1e-12
 
 
 def _check_arc(c: CertificateContext, arc: int, pattern: str, order: int, taus: dict, traj) -> ArcResult:
     q = c.q_rows(traj)
     U = c.lyap.U(q)
-    scale = np.maximum(U, U[0] * 1e-12)
-    same = traj.j[1:] == traj.j[:-1]
-    rel = (U[1:] - U[:-1]) / scale[:-1]
+    resolved = np.minimum(U[1:], U[:-1]) >= U_RESOLVED * U[0]
+    same = (traj.j[1:] == traj.j[:-1]) & resolved
+    jumped = (traj.j[1:] != traj.j[:-1]) & resolved
+    rel = (U[1:] - U[:-1]) / np.maximum(U[:-1], 1e-300)
     flow_worst = float(np.max(rel[same], initial=-np.inf))
-    jump_worst = float(np.max(rel[~same], initial=-np.inf))
+    jump_worst = float(np.max(rel[jumped], initial=-np.inf))
     bound = U[0] * np.exp(-c.lyap.kappa * (traj.t - traj.t[0]))
     rate_worst = float(np.max((U - bound) / np.maximum(bound, 1e-300)))
     sand = float(np.min(c.lyap.sandwich_gap(q)))
@@ -78,7 +88,7 @@ def _check_arc(c: CertificateContext, arc: int, pattern: str, order: int, taus: 
         if not bad:
             continue
         if k in ("flow", "jump"):
-            i = int(np.argmax(np.where(same if k == "flow" else ~same, rel, -np.inf)))
+            i = int(np.argmax(np.where(same if k == "flow" else jumped, rel, -np.inf)))
         elif k == "rate":
             i = int(np.argmax(U - bound))
         elif k == "complete":
@@ -104,7 +114,7 @@ def _simulators(c: CertificateContext) -> dict:
 
 def validate_certificate(cert, loop=None, problem=None, *, runs: int = 1000, seed: int = 0,
                          horizon: float = VALIDATION_HORIZON, patterns=PATTERNS, keep_arcs: int = 12,
-                         progress=None) -> ValidationReport:
+                         progress=None, parts=None, announce=None) -> ValidationReport:
     """Hold a certified two-sampler certificate against ``runs`` simulated arcs.
 
     Parameters
@@ -127,6 +137,14 @@ def validate_certificate(cert, loop=None, problem=None, *, runs: int = 1000, see
     progress : callable, optional
         ``progress(advance=1, *, expect=0)``, told one step per arc
         (:class:`hai_analysis._progress.Progress`).  Default: silent.
+    parts : ArcParts, optional
+        Where finished batches of arcs are kept and found again
+        (:class:`~hai_analysis.validate._arc_parts.ArcParts`): an interrupted
+        validation resumes from them and gives the uninterrupted report.
+        Default: nothing is kept.
+    announce : callable, optional
+        Called once with the :class:`~hai_analysis.validate._cost.CostEstimate`
+        of the arcs still to simulate, after the set-up and before the first arc.
 
     Returns
     -------
@@ -140,28 +158,76 @@ def validate_certificate(cert, loop=None, problem=None, *, runs: int = 1000, see
         raise ParameterError(f"patterns must be a non-empty subset of {PATTERNS}; got {patterns}")
     if int(runs) != runs or runs < 1:
         raise ParameterError(f"runs must be a positive integer; got {runs}")
+    c = context_for(cert, loop, problem)
+    return run_arcs(c, cert, _simulators(c), c.trigger_loop.hybrid.n_x, runs=runs, seed=seed, horizon=horizon,
+                    patterns=patterns, keep_arcs=keep_arcs, progress=progress, parts=parts, announce=announce)
+
+
+def run_arcs(c: CertificateContext, cert, sims: dict, n_x: int, *, runs: int, seed: int, horizon: float, patterns,
+             keep_arcs: int, progress=None, parts=None, announce=None) -> ValidationReport:
+    """The arcs of a validation, resumable from ``parts``, as a :class:`ValidationReport`.
+
+    Parameters
+    ----------
+    c : CertificateContext
+    cert : certificate
+        Its ``taus``, ``operating_point``, ``tau_p_star`` and ``tau_c_star`` are read.
+    sims : dict
+        ``{(pattern, jump order): Simulator}`` for every pattern used.
+    n_x : int
+        State dimension (for the cost estimate).
+    runs, seed, horizon, patterns, keep_arcs, progress, parts, announce :
+        As in :func:`validate_certificate`.
+    """
+    rng = np.random.default_rng(seed)
+    parts = ArcParts(None) if parts is None else parts
+    batches = [(first, min(ARC_BATCH, int(runs) - first)) for first in range(0, int(runs), ARC_BATCH)]
+    stored = {first: parts.load(first, n, [patterns[a % len(patterns)] for a in range(first, first + n)])
+              for first, n in batches}
+    if announce is not None:
+        done = sum(n for first, n in batches if stored[first] is not None)
+        announce(validation_cost(n_x, horizon, VALIDATION_MAX_STEP, runs=int(runs) - done, resumed=done))
     if progress is not None:
         progress(0, expect=int(runs))
-    c = context_for(cert, loop, problem)
-    sims = _simulators(c)
-    rng = np.random.default_rng(seed)
-    results = []
-    for arc in range(int(runs)):
-        pattern = patterns[arc % len(patterns)]
-        order = (arc // len(patterns)) % 2
-        taus = dict(cert.taus)
-        if pattern == "random":
-            taus = {k: v * rng.uniform(RANDOM_PERIOD_MIN, 1.0) for k, v in taus.items()}
-        z0 = c.initial_state(rng)
-        traj = sims[(pattern, order)].run(z0, (0.0, horizon), params=c.params_with(taus))
-        res = _check_arc(c, arc, pattern, order, taus, traj)
-        if arc >= keep_arcs and not any(res.failed.values()):
-            res = res.without_series()
-        results.append(res)
-        if progress is not None:
-            progress()
+    with sigint_guard():
+        results = _run_batches(c, cert, sims, rng, parts, batches, stored, patterns, horizon, keep_arcs, progress)
     return ValidationReport(tuple(results), float(c.lyap.kappa), dict(cert.operating_point),
                             float(cert.tau_p_star), float(cert.tau_c_star), horizon, seed)
+
+
+def _run_batches(c, cert, sims, rng, parts, batches, stored, patterns, horizon, keep_arcs, progress) -> list:
+    """The arcs, batch by batch: stored batches replayed (their draws only), the others simulated and saved."""
+    results = []
+    for first, n in batches:
+        if stored[first] is not None:          # replay the batch's draws (cheap), keep its stored results
+            for arc in range(first, first + n):
+                if patterns[arc % len(patterns)] == "random":
+                    for _ in cert.taus:
+                        rng.uniform(RANDOM_PERIOD_MIN, 1.0)
+                c.initial_state(rng)
+            results.extend(stored[first])
+            if progress is not None:
+                progress(n)
+            continue
+        batch = []
+        for arc in range(first, first + n):
+            pattern = patterns[arc % len(patterns)]
+            order = (arc // len(patterns)) % 2
+            taus = dict(cert.taus)
+            if pattern == "random":
+                taus = {k: v * rng.uniform(RANDOM_PERIOD_MIN, 1.0) for k, v in taus.items()}
+            z0 = c.initial_state(rng)
+            traj = sims[(pattern, order)].run(z0, (0.0, horizon), params=c.params_with(taus))
+            check_interrupted()            # an interrupt swallowed by the integrator is not a failed arc
+            res = _check_arc(c, arc, pattern, order, taus, traj)
+            if arc >= keep_arcs and not any(res.failed.values()):
+                res = res.without_series()
+            batch.append(res)
+            if progress is not None:
+                progress()
+        parts.save(first, batch)
+        results.extend(batch)
+    return results
 
 
 def falsify_certificate(cert, loop=None, problem=None, *, budget: int = 60, seed: int = 0,
@@ -192,6 +258,7 @@ def falsify_certificate(cert, loop=None, problem=None, *, budget: int = 60, seed
                 "commander": cert.tau_c_star * (RANDOM_PERIOD_MIN + (1 - RANDOM_PERIOD_MIN) * fc)}
         z0 = c.state_from(direction, 1.0)
         traj = sims[("periodic", 0)].run(z0, (0.0, horizon), params=c.params_with(taus))
+        check_interrupted()
         res = _check_arc(c, best["evaluations"], "periodic", 0, taus, traj)
         viol = np.inf if res.failed["complete"] else -min(res.margins["flow"], res.margins["rate"])
         best["evaluations"] += 1
@@ -200,8 +267,9 @@ def falsify_certificate(cert, loop=None, problem=None, *, budget: int = 60, seed
         return -viol
 
     starts = [np.r_[rng.normal(size=n_dir), rng.normal(size=2) * 2] for _ in range(max(1, budget // 2))]
-    scores = [evaluate(v) for v in starts]
-    x0 = starts[int(np.argmin(scores))]
-    minimize(evaluate, x0, method="Nelder-Mead", options={"maxfev": max(1, budget - len(starts)), "xatol": 1e-3})
+    with sigint_guard():
+        scores = [evaluate(v) for v in starts]
+        x0 = starts[int(np.argmin(scores))]
+        minimize(evaluate, x0, method="Nelder-Mead", options={"maxfev": max(1, budget - len(starts)), "xatol": 1e-3})
     best["broken"] = bool(best["violation"] > U_TOL)
     return best

@@ -33,13 +33,18 @@ from .._errors import ParameterError
 from ..library import classical_etc_loop
 from ..loop import check_dwell_time
 from ..simulate import SimulationSettings, Simulator
+from ._arc_parts import ARC_BATCH, ArcParts
 from ._cert_validation import RANDOM_PERIOD_MIN, U_TOL
+from ._cost import linear_validation_cost
+from ._interrupt import check_interrupted, sigint_guard
 from ._validation_report import ArcResult, ValidationReport
 
 __all__ = ["validate_linear_certificate", "LINEAR_HORIZON_PERIODS"]
 
 #: Arc length in multiples of tau*.
 LINEAR_HORIZON_PERIODS = 40
+#: Arcs whose ``U(t)`` is kept for plotting (failures are always kept).
+KEEP_ARCS = 12
 #: Grid of the phi (psi) integration for the closed form.
 PSI_GRID = 2001
 
@@ -94,7 +99,8 @@ def _lyapunov(cert):
     return U, lambda x, e: lam * np.sum(x ** 2, 1), None, 0.0
 
 
-def validate_linear_certificate(cert, loop, *, runs: int = 1000, seed: int = 0, progress=None) -> ValidationReport:
+def validate_linear_certificate(cert, loop, *, runs: int = 1000, seed: int = 0, progress=None, parts=None,
+                                announce=None) -> ValidationReport:
     """Hold a certified linear-loop :class:`~hai_analysis.certify.Certificate` against ``runs`` arcs.
 
     Parameters
@@ -108,6 +114,12 @@ def validate_linear_certificate(cert, loop, *, runs: int = 1000, seed: int = 0, 
     progress : callable, optional
         ``progress(advance=1, *, expect=0)``, told one step per arc
         (:class:`hai_analysis._progress.Progress`).  Default: silent.
+    parts : ArcParts, optional
+        Where finished batches of arcs are kept and found again (resume; see
+        :func:`~hai_analysis.validate.validate_certificate`).  Default: nothing is kept.
+    announce : callable, optional
+        Called once with the :class:`~hai_analysis.validate._cost.CostEstimate`
+        of the arcs still to simulate, before the first arc.
 
     Returns
     -------
@@ -127,38 +139,71 @@ def validate_linear_certificate(cert, loop, *, runs: int = 1000, seed: int = 0, 
     sim = Simulator(system, SimulationSettings(max_step=tau / 20))
     rng = np.random.default_rng(seed)
     arcs = []
+    parts = ArcParts(None) if parts is None else parts
+    batches = [(first, min(ARC_BATCH, int(runs) - first)) for first in range(0, int(runs), ARC_BATCH)]
+    stored = {first: parts.load(first, count, [("periodic", "random")[a % 2] for a in range(first, first + count)])
+              for first, count in batches}
+    if announce is not None:
+        done = sum(count for first, count in batches if stored[first] is not None)
+        announce(linear_validation_cost(runs=int(runs) - done, resumed=done))
     if progress is not None:
         progress(0, expect=int(runs))
-    for arc in range(int(runs)):
-        pattern = ("periodic", "random")[arc % 2]
-        period = tau if pattern == "periodic" else tau * rng.uniform(RANDOM_PERIOD_MIN, 1.0)
-        x0 = rng.normal(size=n)
-        x0 /= np.linalg.norm(x0)
-        traj = sim.run(np.r_[x0, x0, 0.0], (0.0, horizon), params={"tau": period, "sigma": 0.0})
-        x, xh, eta = traj.x[:, :n], traj.x[:, n:2 * n], traj.x[:, 2 * n]
-        e = xh - x
-        U = U_of(x, e, eta)
-        scale = np.maximum(U, U[0] * 1e-12)
-        same = traj.j[1:] == traj.j[:-1]
-        rel = (U[1:] - U[:-1]) / scale[:-1]
-        bound = None if kappa is None else U[0] * np.exp(-kappa * np.maximum(traj.t - lag, 0.0))
-        rate = np.inf if kappa is None else -float(np.max((U - bound) / np.maximum(bound, 1e-300)))
-        dwell = check_dwell_time(traj, period, period, timer_names=("eta", "eta"), samplers=("sampler", "sampler"))
-        margins = {"flow": -float(np.max(rel[same], initial=-np.inf)), "jump": -float(np.max(rel[~same], initial=-np.inf)),
-                   "rate": rate, "sandwich": float(np.min(U - low_of(x, e))), "region": np.inf,
-                   "dwell": min(dwell.initial_margin, dwell.worst_margin) if dwell.holds else -np.inf,
-                   "complete": 0.0 if traj.success and np.all(np.isfinite(U)) else -np.inf}
-        tol = {"flow": -U_TOL, "jump": -U_TOL, "rate": -U_TOL, "sandwich": -U_TOL, "region": 0.0, "dwell": -1e-9,
-               "complete": 0.0}
-        failed = {k: not (margins[k] >= tol[k]) for k in margins}
-        witness = {k: {"t": float(traj.t[-1]), "j": int(traj.j[-1]), "U": float(U[-1]), "z": traj.x[-1].tolist()}
-                   for k, bad in failed.items() if bad}
-        obs = float(np.log(max(U[-1], 1e-300) / U[0]) / horizon)
-        res = ArcResult(arc, pattern, "single sampler", period, period, traj.termination.name, traj.n_jumps,
-                        float(U[0]), float(U[-1]), obs, margins, failed, witness, traj.t.copy(), U.copy(),
-                        traj.sample_t.copy())
-        arcs.append(res if arc < 12 or any(failed.values()) else res.without_series())
-        if progress is not None:
-            progress()
+    with sigint_guard():
+        for first, count in batches:
+            _linear_batch(first, count, stored, arcs, parts, rng, sim, U_of, low_of, kappa, lag, progress,
+                          n=n, tau=tau, horizon=horizon)
     return ValidationReport(tuple(arcs), float(kappa) if kappa is not None else 0.0,
                             {"label": f"the origin of {loop.name} ({cert.method} method)"}, tau, tau, horizon, seed)
+
+
+def _linear_batch(first, count, stored, arcs, parts, rng, sim, U_of, low_of, kappa, lag, progress, *, n, tau, horizon):
+    """One batch of arcs: the stored one replayed (its draws only), else simulated, saved and appended to ``arcs``."""
+    if stored[first] is not None:          # replay the batch's draws (cheap), keep its stored results
+        for arc in range(first, first + count):
+            if arc % 2:
+                rng.uniform(RANDOM_PERIOD_MIN, 1.0)
+            rng.normal(size=n)
+        arcs.extend(stored[first])
+        if progress is not None:
+            progress(count)
+        return
+    batch = []
+    for arc in range(first, first + count):
+        batch.append(_linear_arc(arc, rng, sim, U_of, low_of, kappa, lag, n=n, tau=tau, horizon=horizon))
+        if progress is not None:
+            progress()
+    parts.save(first, batch)
+    arcs.extend(batch)
+
+
+def _linear_arc(arc, rng, sim, U_of, low_of, kappa, lag, *, n, tau, horizon) -> ArcResult:
+    """Simulate and check arc ``arc`` (periodic at ``tau`` for even, random periods for odd arcs)."""
+    pattern = ("periodic", "random")[arc % 2]
+    period = tau if pattern == "periodic" else tau * rng.uniform(RANDOM_PERIOD_MIN, 1.0)
+    x0 = rng.normal(size=n)
+    x0 /= np.linalg.norm(x0)
+    traj = sim.run(np.r_[x0, x0, 0.0], (0.0, horizon), params={"tau": period, "sigma": 0.0})
+    check_interrupted()                # an interrupt swallowed by the integrator is not a failed arc
+    x, xh, eta = traj.x[:, :n], traj.x[:, n:2 * n], traj.x[:, 2 * n]
+    e = xh - x
+    U = U_of(x, e, eta)
+    scale = np.maximum(U, U[0] * 1e-12)
+    same = traj.j[1:] == traj.j[:-1]
+    rel = (U[1:] - U[:-1]) / scale[:-1]
+    bound = None if kappa is None else U[0] * np.exp(-kappa * np.maximum(traj.t - lag, 0.0))
+    rate = np.inf if kappa is None else -float(np.max((U - bound) / np.maximum(bound, 1e-300)))
+    dwell = check_dwell_time(traj, period, period, timer_names=("eta", "eta"), samplers=("sampler", "sampler"))
+    margins = {"flow": -float(np.max(rel[same], initial=-np.inf)), "jump": -float(np.max(rel[~same], initial=-np.inf)),
+               "rate": rate, "sandwich": float(np.min(U - low_of(x, e))), "region": np.inf,
+               "dwell": min(dwell.initial_margin, dwell.worst_margin) if dwell.holds else -np.inf,
+               "complete": 0.0 if traj.success and np.all(np.isfinite(U)) else -np.inf}
+    tol = {"flow": -U_TOL, "jump": -U_TOL, "rate": -U_TOL, "sandwich": -U_TOL, "region": 0.0, "dwell": -1e-9,
+           "complete": 0.0}
+    failed = {k: not (margins[k] >= tol[k]) for k in margins}
+    witness = {k: {"t": float(traj.t[-1]), "j": int(traj.j[-1]), "U": float(U[-1]), "z": traj.x[-1].tolist()}
+               for k, bad in failed.items() if bad}
+    obs = float(np.log(max(U[-1], 1e-300) / U[0]) / horizon)
+    res = ArcResult(arc, pattern, "single sampler", period, period, traj.termination.name, traj.n_jumps,
+                    float(U[0]), float(U[-1]), obs, margins, failed, witness, traj.t.copy(), U.copy(),
+                    traj.sample_t.copy())
+    return res if arc < KEEP_ARCS or any(failed.values()) else res.without_series()

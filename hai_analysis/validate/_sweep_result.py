@@ -64,13 +64,30 @@ class SweepResult:
 
     @classmethod
     def load(cls, out_dir: str | Path) -> "SweepResult":
-        """Read a sweep written by :func:`run_sweep` (``runs.parquet`` and ``spec.json``)."""
+        """Read a sweep written by :func:`run_sweep` (``runs.parquet`` and ``spec.json``).
+
+        Raises
+        ------
+        ParameterError
+            No finished sweep in ``out_dir``: ``spec.json`` (written last) is missing, or
+            ``runs.parquet`` is not the table it records (its SHA-256 differs).
+        """
+        import hashlib
+
         import pandas as pd
 
+        from .._errors import ParameterError
         from ._sweep_spec import Distribution
 
         out = Path(out_dir)
+        if not (out / SPEC_FILE).is_file() or not (out / RUNS_FILE).is_file():
+            raise ParameterError(f"{out} holds no finished sweep ({SPEC_FILE}, written last, or {RUNS_FILE} is "
+                                 "missing). Fix: run the sweep (again) into this folder; it resumes from its part files")
         written = json.loads((out / SPEC_FILE).read_text(encoding="utf-8"))
+        recorded = written.get("runs_sha256")
+        if recorded is not None and hashlib.sha256((out / RUNS_FILE).read_bytes()).hexdigest() != recorded:
+            raise ParameterError(f"{out / RUNS_FILE} is not the table {out / SPEC_FILE} records (an interrupted "
+                                 "write). Fix: run the sweep again into this folder; it resumes from its part files")
         meta = written["spec"]
         kappa = {k: Distribution(v.pop("dist"), v) for k, v in meta.pop("kappa").items()}
         meta["tau_pairs"] = tuple(tuple(p) for p in meta["tau_pairs"])

@@ -146,6 +146,7 @@ def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
 
     from ..library import resolve_model
     from ..simulate import SimulationSettings, Simulator
+    from ._interrupt import check_interrupted
 
     builtin, _, loop, overrides = resolve_model(spec.model, spec.settings)
     present = loop.samplers.names
@@ -161,6 +162,7 @@ def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
             taus = loop.taus(p)
             z0 = builtin.initial_state(loop, mission, p)
             traj = sim.run(z0, (0.0, spec.horizon), params=p)
+            check_interrupted()            # an interrupt swallowed by the integrator is not a failed run
             converged, metric, settle = False, float("nan"), float("nan")
             if found is not None:
                 check, tol, _ = found

@@ -280,8 +280,10 @@ class SweepSpec:
         for key in ("n", "seed"):
             v = com.get(key)
             if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "n" else 0):
-                raise _fail(f"commanders.{key}", f"must be an integer >= {1 if key == 'n' else 0}, got {v!r}",
-                            f"write {key} = {50 if key == 'n' else 1}")
+                if key == "n":
+                    raise _fail("commanders.n", f"must be an integer in [1, {MAX_RUNS}] (the most runs in one spec), "
+                                f"got {v!r}", "write n = 50")
+                raise _fail("commanders.seed", f"must be an integer >= 0, got {v!r}", "write seed = 1")
         n_runs = len(missions) * math.prod(map(len, grids)) * com["n"]       # checked before the grid is built
         if n_runs > MAX_RUNS:
             raise _fail("sweep", f"{len(missions)} missions x {' x '.join(str(len(g)) for g in grids)} tau values x "

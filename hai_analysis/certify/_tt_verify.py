@@ -1,0 +1,192 @@
+"""Verification of a two-timer certificate without the SDP solver.
+
+1. the model's fingerprint;
+2. the joined system recomputed from the model by the same construction as
+   the pipeline (the problem's blocks hook, or the dense blocks) and compared
+   with the stored one; the block coordinates and timers likewise;
+3. the grid: shape, the exact structural zeros the jump claims on the axes
+   and the decoupled states need;
+4. every inequality of :func:`~hai_analysis.certify._two_timer.two_timer_margins`
+   recomputed with numpy eigenvalues from the *recomputed* system, and again
+   exactly in rational arithmetic (every stored float is a dyadic rational;
+   ``h = tau / N`` is formed exactly) for matrices up to ``EXACT_MAX_ROWS``;
+5. the attraction estimate ``sublevel <= r^2`` (``P >= I`` gives ``U >= |xi|^2``).
+
+A negative outcome is reproduced by running the search again.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+
+from ._problem import CertificationProblem, CertifySettings
+from ._rational import exact_positive_definite, frac_add, frac_matmul, frac_scale, frac_T, to_fractions
+from ._tt_certificate import TwoTimerCertificate
+from ._two_timer import TT_SEGMENTS, TwoTimerSystem, structural_defects, triangles, two_timer_margins
+from ._verify import VerificationReport
+from ._verify_general import EXACT_MAX_ROWS, MATRIX_TOL, _check, _close
+
+__all__ = ["verify_two_timer"]
+
+
+def _same_system(stored: TwoTimerSystem, fresh: TwoTimerSystem) -> str | None:
+    """Why the stored joined system is not the model's, or None."""
+    if not _close(stored.F, fresh.F):
+        return "F differs"
+    if len(stored.E) != len(fresh.E) or not all(_close(a, b) for a, b in zip(stored.E, fresh.E)):
+        return "the remainder inputs E differ"
+    if not all(_close(a, b) for a, b in zip(stored.G, fresh.G)):
+        return "the remainder bounds' G differ"
+    if not all(d >= f * (1 - MATRIX_TOL) for d, f in zip(stored.delta, fresh.delta)):
+        return "a stored remainder bound delta is smaller than the model's"
+    if not (np.array_equal(stored.J_p, fresh.J_p) and np.array_equal(stored.J_c, fresh.J_c)):
+        return "the resets J_p, J_c differ"
+    if stored.decoupled != fresh.decoupled or stored.n_plant != fresh.n_plant:
+        return "the decoupled states or the block split differ"
+    return None
+
+
+def _exact_failure(sys_: TwoTimerSystem, P: np.ndarray, tau_p: float, tau_c: float, a: float, lam: np.ndarray):
+    """First claim that fails in exact rational arithmetic, as ``(claim, witness)``, or None."""
+    n = sys_.n
+    n_p, n_c = P.shape[0] - 1, P.shape[1] - 1
+    Pf = [[to_fractions(P[i, j]) for j in range(n_c + 1)] for i in range(n_p + 1)]
+    eye = [[Fraction(int(r == c)) for c in range(n)] for r in range(n)]
+    if n <= EXACT_MAX_ROWS:
+        for i in range(n_p + 1):
+            for j in range(n_c + 1):
+                ok, why = exact_positive_definite(frac_add(Pf[i][j], eye, Fraction(-1)))
+                if not ok:
+                    return f"P_{i},{j} - I > 0", why
+        kp = [Fraction(int(v)) for v in np.diag(sys_.J_p)]
+        kc = [Fraction(int(v)) for v in np.diag(sys_.J_c)]
+
+        def reset(M, keep):
+            return [[M[r][c] * keep[r] * keep[c] for c in range(n)] for r in range(n)]
+
+        for i in range(1, n_p + 1):
+            for j in range(n_c + 1):
+                ok, why = exact_positive_definite(frac_add(Pf[i][j], reset(Pf[0][j], kp), Fraction(-1)))
+                if not ok:
+                    return f"plant jump at vertex ({i},{j})", why
+        for i in range(n_p + 1):
+            for j in range(1, n_c + 1):
+                ok, why = exact_positive_definite(frac_add(Pf[i][j], reset(Pf[i][0], kc), Fraction(-1)))
+                if not ok:
+                    return f"commander jump at vertex ({i},{j})", why
+    k = sum(sys_.dims)
+    if n + k > EXACT_MAX_ROWS:
+        return None
+    F, Ft = to_fractions(sys_.F), frac_T(to_fractions(sys_.F))
+    E = to_fractions(np.hstack(sys_.E)) if sys_.E else None
+    GG = [frac_matmul(frac_T(to_fractions(G)), to_fractions(G)) for G in sys_.G]
+    d2 = [Fraction(d) ** 2 for d in sys_.delta]
+    inv_hp, inv_hc, fa = Fraction(n_p) / Fraction(tau_p), Fraction(n_c) / Fraction(tau_c), Fraction(a)
+    for t, (verts, (i, j), upper) in enumerate(triangles(n_p, n_c)):
+        if upper:
+            dP = frac_add(frac_scale(frac_add(Pf[i][j + 1], Pf[i][j], Fraction(-1)), inv_hc),
+                          frac_scale(frac_add(Pf[i + 1][j + 1], Pf[i][j + 1], Fraction(-1)), inv_hp))
+        else:
+            dP = frac_add(frac_scale(frac_add(Pf[i + 1][j], Pf[i][j], Fraction(-1)), inv_hp),
+                          frac_scale(frac_add(Pf[i + 1][j + 1], Pf[i + 1][j], Fraction(-1)), inv_hc))
+        lams = [Fraction(float(x)) for x in lam[t]]
+        S = [[Fraction(0)] * n for _ in range(n)]
+        for q, M in enumerate(GG):
+            S = frac_add(S, M, lams[q] * d2[q])
+        for (vi, vj) in verts:
+            Q = Pf[vi][vj]
+            top = frac_add(frac_add(frac_add(frac_add(dP, frac_matmul(Ft, Q)), frac_matmul(Q, F)), Q, fa), S)
+            rows = [list(r) for r in top]
+            if E is not None:
+                QE, EQ = frac_matmul(Q, E), frac_matmul(frac_T(E), Q)
+                L = [lv for lv, dim in zip(lams, sys_.dims) for _ in range(dim)]
+                rows = [r + QE[m] for m, r in enumerate(rows)]
+                rows += [EQ[c] + [(-L[c] if c == c2 else Fraction(0)) for c2 in range(k)] for c in range(k)]
+            neg = [[-x for x in r] for r in rows]
+            ok, why = exact_positive_definite(neg)
+            if not ok:
+                return f"flow triangle {t} at vertex ({vi},{vj})", why
+    return None
+
+
+def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProblem | None = None,
+                     settings: CertifySettings | None = None) -> VerificationReport:
+    """Recheck a :class:`TwoTimerCertificate` against ``loop`` without the SDP solver (module docstring).
+
+    Parameters
+    ----------
+    cert : TwoTimerCertificate
+    loop : ClosedLoop
+    problem : CertificationProblem, optional
+        The problem it was certified under (the model's hooks).
+    settings : CertifySettings, optional
+        Default: the settings stored in the certificate.
+
+    Returns
+    -------
+    VerificationReport
+        ``accepted`` only when every check passes; every failure names its check.
+    """
+    from ._dense import problem_blocks
+    from ._tt_pipeline import certify_two_timer
+
+    problem = problem or CertificationProblem()
+    settings = settings or CertifySettings(**{k: tuple(v) if isinstance(v, list) else v
+                                             for k, v in cert.settings.items()})
+    fp = loop.fingerprint(problem.params)
+    checks = [_check("fingerprint", fp == cert.fingerprint,
+                     "the model hashes to the stored fingerprint" if fp == cert.fingerprint
+                     else f"fingerprint {fp[:12]}... != stored {cert.fingerprint[:12]}... (another model, or other "
+                     "parameter values)")]
+    if not checks[0].passed:
+        return VerificationReport(tuple(checks))
+    if not cert.certified:
+        from dataclasses import replace
+
+        again = certify_two_timer(loop, problem, replace(settings, front=False),
+                                  segments=tuple(cert.segments) if cert.segments else (TT_SEGMENTS, TT_SEGMENTS))
+        same = again.status is cert.status and again.reason == cert.reason
+        checks.append(_check("negative outcome reproduced", same,
+                             f"recomputed: {again.status.value}: {again.reason}", cert.witness))
+        return VerificationReport(tuple(checks))
+    radius = float(cert.region["radius"])
+    checks.append(_check("region radius as stated by the problem", radius == float(problem.region_radius),
+                         f"stored radius {radius:g}, problem radius {problem.region_radius:g}"))
+    _p, _op, oc, data = problem_blocks(loop, problem, settings, radius)
+    fresh = TwoTimerSystem.from_blocks(data.plant, data.commander)
+    stored = cert.joined_system()
+    why = _same_system(stored, fresh)
+    checks.append(_check("joined system matches the model", why is None,
+                         "F, E, G, delta, resets recomputed from the model agree" if why is None else why))
+    coords_ok = all(cert.coordinates.get(k) == v.to_dict() for k, v in data.coordinates.items())
+    timers_ok = cert.timers == {s.name: oc.names.index(s.timer) for s in loop.samplers}
+    checks.append(_check("block coordinates and timers match the model", coords_ok and timers_ok,
+                         "q indices, lifts and timer indices agree" if coords_ok and timers_ok
+                         else "stored coordinates or timer indices differ from the model's"))
+    P = np.asarray(cert.P, float)
+    lam = np.asarray(cert.lam, float)
+    n_p, n_c = cert.segments
+    shape_ok = P.shape == (n_p + 1, n_c + 1, fresh.n, fresh.n) and lam.shape[0] == 2 * n_p * n_c
+    checks.append(_check("Lyapunov grid shape", shape_ok, f"P {P.shape}, lambda {lam.shape}, grid {n_p}x{n_c}"))
+    if not shape_ok or why is not None:
+        return VerificationReport(tuple(checks))
+    defects = structural_defects(fresh, P)
+    checks.append(_check("structural zeros exact", not defects, "; ".join(defects) or
+                         "kept/reset blocks on the axes and decoupled cross terms are exactly 0"))
+    tp, tc, a = float(cert.taus["plant"]), float(cert.taus["commander"]), float(cert.decay_rate)
+    margins = two_timer_margins(fresh, P, tp, tc, a, lam)
+    bad = [m for m in margins if not m.ok]
+    checks.append(_check("matrix inequalities (eigenvalues)", not bad,
+                         f"{len(margins)} inequalities; smallest margin {min(m.value - m.required for m in margins):.3e}"
+                         if not bad else f"'{bad[0].name}' has lambda_min {bad[0].value:.3e} <= {bad[0].required:.3e}",
+                         None if not bad else {"inequality": bad[0].name, "eigenvalue": bad[0].value}))
+    fail = _exact_failure(fresh, P, tp, tc, a, lam)
+    checks.append(_check("positivity, flow and jump claims (exact rational)", fail is None,
+                         "all hold exactly" if fail is None else f"{fail[0]}: {fail[1]}"))
+    level = float(cert.region["sublevel"])
+    checks.append(_check("region of attraction estimate inside the region", level <= radius ** 2 * (1 + 1e-12),
+                         f"{{U <= {level:.4g}}} must lie in the region: U >= |xi|^2 needs level <= {radius ** 2:.4g}"))
+    checks.append(_check("decay rate positive", a > 0, f"a = {a:.4g}/s"))
+    return VerificationReport(tuple(checks))

@@ -1,0 +1,189 @@
+"""Many missions of one system advanced together: batched chunks, per-mission events.
+
+Every round, each unfinished mission takes its due jumps and asks for its
+next chunk (:meth:`Simulator._begin`); the chunks of all missions are then
+integrated by the chunk integrator mapped over the batch (CasADi
+``Function.map`` with ``"thread"`` parallelisation), and the batch is
+screened for events in a few more mapped calls (:meth:`._screen.Screener.batch`:
+only the terms of open timer groups, in waves that a mission leaves at its
+first event).  Each mission then
+records its chunk up to its first event and locates that event alone
+(:meth:`Simulator._absorb`), so the Python work per mission is a few
+operations per chunk plus the work of its samples, and each member follows
+exactly the arc it would follow alone: the batched Functions evaluate the
+same compiled code on the same inputs.
+
+Missions are grouped in blocks of at most :data:`BATCH_BLOCK` (split evenly,
+so blocks differ in size by at most one); the mapped Functions are built
+once per block size and cached, at most :data:`BATCH_BLOCK` per system.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from .._errors import ParameterError
+from ._fastcall import FastCall
+from ._mission import Mission as _Mission, Stop as _Stop
+from ._settings import SimulationSettings
+from ._simulator import Simulator
+from ._system import HybridSystem
+from ._trajectory import HybridTrajectory
+
+__all__ = ["BATCH_BLOCK", "run_batch", "simulate_batch"]
+
+#: Most missions integrated by one mapped call.
+BATCH_BLOCK = 64
+#: Default number of threads of the mapped calls (capped by the CPU count).
+DEFAULT_THREADS = 2
+
+ParamSpec = Mapping[str, float] | Sequence[float] | None
+
+
+def _blocks(ready: list, limit: int = BATCH_BLOCK) -> list[list]:
+    """``ready`` split into the fewest blocks of at most ``limit``, of sizes differing by at most one."""
+    n_blocks = -(-len(ready) // limit)
+    bounds = np.linspace(0, len(ready), n_blocks + 1).round().astype(int)
+    return [ready[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def _chunk_call(sim: Simulator, size: int, threads: int) -> FastCall:
+    """This thread's zero-copy call of the chunk integrator mapped over ``size`` missions."""
+    cache = getattr(sim._local, "batch", None)
+    if cache is None:
+        cache = sim._local.batch = {}
+    call = cache.get((size, threads))
+    if call is None:
+        call = cache[(size, threads)] = FastCall(sim._c.batch_map(size, threads))
+    return call
+
+
+def _param_list(params: ParamSpec | Sequence[ParamSpec] | np.ndarray, n: int) -> list[ParamSpec]:
+    if params is None:
+        return [None] * n
+    if isinstance(params, Mapping):
+        return [params] * n
+    if isinstance(params, np.ndarray) and params.ndim == 1 and params.dtype != object:
+        return [params] * n
+    items = list(params)
+    if len(items) != n:
+        raise ParameterError(f"params must give one entry per mission ({n}); got {len(items)}")
+    return items
+
+
+def _chunk_block(sim: Simulator, block: list[tuple[_Mission, float]], threads: int) -> list[tuple]:
+    """The screened chunks of ``block`` (missions and chunk lengths): one mapped integration, batched screens."""
+    c, n_x = sim._c, sim.system.n_x
+    n_grid, size = c.grid.size, len(block)
+    chunk_call = _chunk_call(sim, size, threads)
+    chunk_call.args[0][:] = np.concatenate([m.x for m, _ in block])
+    chunk_call.args[2][:] = np.concatenate([np.r_[m.t, h, m.p] for m, h in block])
+    try:
+        chunk_call.evaluate()
+    except RuntimeError:
+        # some member failed: each one alone, with the failure path of the single run
+        return [sim._chunk(m.t, h, m.x, m.p) for m, h in block]
+    xs_all = chunk_call.res[0].reshape(size, n_grid, n_x)
+    grid_all = np.array([m.t + h * c.grid for m, h in block])
+    xs_ok = np.where(np.all(np.isfinite(xs_all), axis=2)[:, :, None], xs_all, 0.0)
+    psi_all = sim._screener.batch(grid_all, xs_ok, np.array([m.p for m, _ in block]), threads)
+    return [
+        sim._screen(grid_all[k], xs_all[k].copy(), lambda _xs, k=k: psi_all[k].copy())
+        for k in range(size)
+    ]
+
+
+def run_batch(
+    sim: Simulator,
+    x0s: Sequence[Sequence[float]] | np.ndarray,
+    t_span: float | Sequence[float],
+    *,
+    params: ParamSpec | Sequence[ParamSpec] | np.ndarray = None,
+    threads: int | None = None,
+    throw: bool = False,
+) -> list[HybridTrajectory]:
+    """Simulate the missions ``x0s[i]`` (with ``params[i]``) of ``sim`` together.
+
+    See :func:`simulate_batch` for the parameters.
+    """
+    x0_rows = [np.asarray(x0, dtype=float) for x0 in x0s]
+    if not x0_rows:
+        return []
+    n_threads = DEFAULT_THREADS if threads is None else int(threads)
+    if n_threads < 1:
+        raise ParameterError(f"threads must be >= 1; got {threads!r}")
+    n_threads = min(n_threads, os.cpu_count() or 1)
+    missions = [sim._mission(*sim._inputs(x0, t_span, p)) for x0, p in zip(x0_rows, _param_list(params, len(x0_rows)))]
+    active = list(missions)
+    while active:
+        ready: list[tuple[_Mission, float]] = []
+        for m in active:
+            try:
+                h = sim._begin(m)
+            except _Stop as stop:
+                m.cause, m.detail = stop.cause, stop.detail
+                continue
+            if h is not None:  # None: the horizon is reached
+                ready.append((m, h))
+        for block in _blocks(ready) if ready else ():
+            for (m, h), chunk in zip(block, _chunk_block(sim, block, n_threads)):
+                try:
+                    sim._absorb(m, h, chunk)
+                except _Stop as stop:
+                    m.cause, m.detail, m.stopped = stop.cause, stop.detail, True
+        active = [m for m, _ in ready if not m.stopped]
+    return [sim._finish(m, throw) for m in missions]
+
+
+def simulate_batch(
+    system: HybridSystem,
+    x0s: Sequence[Sequence[float]] | np.ndarray,
+    t_span: float | Sequence[float],
+    *,
+    params: ParamSpec | Sequence[ParamSpec] | np.ndarray = None,
+    settings: SimulationSettings | None = None,
+    threads: int | None = None,
+    throw: bool = False,
+) -> list[HybridTrajectory]:
+    """Simulate many missions of one hybrid system together.
+
+    Each member gives the arc that :func:`~hai_analysis.simulate.simulate`
+    gives for it alone (same event times and states), at a fraction of the
+    cost: the chunks of all missions are integrated by one mapped, threaded
+    call per round (see the module).
+
+    Parameters
+    ----------
+    system : HybridSystem
+        The hybrid system ``(C, f, D, g)``.
+    x0s : array_like, shape (B, n_x)
+        One initial state per mission.
+    t_span : float or (float, float)
+        ``(t0, tf)``, or ``tf`` with ``t0 = 0``, shared by every mission.
+    params : dict, array_like or sequence of them, optional
+        One entry per mission (``{name: value}`` overrides, a full vector,
+        or ``None`` for the defaults), a 2-D array ``(B, n_p)``, or a single
+        dict / 1-D vector shared by all.
+    settings : SimulationSettings, optional
+        Numerical settings; default ``SimulationSettings()``.
+    threads : int, optional
+        Threads of the mapped calls; default :data:`DEFAULT_THREADS`, at
+        most the CPU count.
+    throw : bool, default False
+        Raise :class:`~hai_analysis.SimulationError` for the first mission
+        (in input order) that did not reach the end of the time span.
+
+    Returns
+    -------
+    list of HybridTrajectory
+        In the order of ``x0s``.
+
+    Examples
+    --------
+    >>> trajs = simulate_batch(ball, [[1.0, 0.0], [2.0, 0.0]], 3.0)   # doctest: +SKIP
+    >>> [t.n_jumps for t in trajs]                                      # doctest: +SKIP
+    """
+    return run_batch(Simulator(system, settings), x0s, t_span, params=params, threads=threads, throw=throw)
