@@ -51,7 +51,7 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None],
 
 # --- all-or-nothing output folders -------------------------------------------------------------
 
-__all__ += ["check_out_folder", "check_out_file", "staged_folder"]
+__all__ += ["check_out_folder", "check_out_file", "staged_folder", "check_not_another_run", "RUN_OUTPUTS"]
 
 #: Permissions of a published output folder (``mkdtemp`` creates it owner-only).
 FOLDER_MODE = 0o755
@@ -110,6 +110,49 @@ def check_out_folder(out: str | os.PathLike[str], names=(), option: str = "--out
             if (out / name).is_dir():
                 raise _refuse(f"{out / name} is a folder, where this run writes a file",
                               f"move it away or choose another {option}")
+
+
+#: The data files by which each command's output folder is recognised (its figures are not listed).
+RUN_OUTPUTS = {
+    "simulate": ("arc.npz", "summary.json"),
+    "paper": ("report.json",),
+    "validate": ("arcs.csv", "validation.json"),
+    "sweep": ("runs.parquet", "spec.json"),
+    "boundary": ("boundary.csv",),
+}
+
+
+def check_not_another_run(out: str | os.PathLike[str], command: str, *, force: bool, option: str = "--out") -> None:
+    """Refuse, before any work, an output folder that holds the outputs of another command (unless ``force``).
+
+    Running the same command again into its own folder replaces its outputs (and resumes where it can);
+    files that no command writes are left alone and do not count.
+
+    Parameters
+    ----------
+    out : path
+        The output folder (it may not exist yet).
+    command : str
+        The command about to write there (a key of :data:`RUN_OUTPUTS`).
+    force : bool
+        Write beside the other run's outputs anyway.
+    option : str
+        Name of the option given (used in the messages).
+
+    Raises
+    ------
+    ParameterError
+        ``out`` holds a data file of another command, naming the files and the fix.
+    """
+    out = Path(os.path.abspath(out))
+    if force or not out.is_dir():
+        return
+    own = set(RUN_OUTPUTS[command])
+    found = sorted(f"{name} ({other})" for other, names in RUN_OUTPUTS.items() if other != command
+                   for name in names if name not in own and (out / name).exists())
+    if found:
+        raise _refuse(f"{option} {out} holds the outputs of another run: {', '.join(found)}",
+                      f"choose another {option}, or give --force to write the {command} outputs beside them")
 
 
 def check_out_file(path: str | os.PathLike[str], *, force: bool, option: str = "--out") -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import click
 
-from ._atomic import check_out_folder, staged_folder
+from ._atomic import check_not_another_run, check_out_folder, staged_folder
 from ._cli_common import EXIT_NEGATIVE
 from ._cli_common import fail as _fail
 from ._cli_common import progress_bar, quiet_option
@@ -84,8 +84,9 @@ def register(main: click.Group) -> None:
                   show_default=True, help="Folder for runs.parquet, spec.json and the resumable part files.")
     @click.option("--no-progress", is_flag=True, help="Do not show the progress bar (as --quiet).")
     @click.option("--json", "as_json", is_flag=True, help="Print the summary table as JSON.")
+    @click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")
     @quiet_option
-    def sweep(spec, scheduler, out_dir, no_progress, as_json, quiet):
+    def sweep(spec, scheduler, out_dir, no_progress, as_json, quiet, force):
         """Run the sweep described by the TOML file SPEC (resumes an interrupted run in --out).
 
         SPEC names any built-in model in [model] name (docs/sweeps.md)."""
@@ -98,6 +99,7 @@ def register(main: click.Group) -> None:
         try:
             parsed = SweepSpec.from_toml(spec)
             check_out_folder(out_dir, ("runs.parquet", "spec.json"))
+            check_not_another_run(out_dir, "sweep", force=force)
             with warnings.catch_warnings(record=True) as caught, \
                     progress_bar("sweep", quiet or no_progress, as_json, unit="task") as bar:
                 warnings.simplefilter("always", PartFileWarning)
@@ -132,9 +134,10 @@ def register(main: click.Group) -> None:
     @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/boundary"),
                   show_default=True, help="Folder for boundary.csv and boundary.png.")
     @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+    @click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")
     @quiet_option
     def boundary(model, overrides, missions, sampler, tau_lo, tau_hi, tol, horizon, certified_tau, out_dir, as_json,
-                 quiet):
+                 force, quiet):
         """Empirical stability boundary: the largest tau at which simulations still converge.
 
         Convergence is the model's criterion (its registry hook, else the distance to its operating point)."""
@@ -146,6 +149,7 @@ def register(main: click.Group) -> None:
         try:
             _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau)
             check_out_folder(out_dir, files)
+            check_not_another_run(out_dir, "boundary", force=force)
             model = model if model is not None else next(iter(MODELS))
             spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
             chosen = list(missions) or list(spec.missions)
@@ -209,8 +213,9 @@ def validate_command() -> click.Command:
                   help="Folder for arcs.csv, validation.json and U.png (written together); finished batches of "
                        "arcs are kept there until then, so an interrupted run resumes.")
     @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+    @click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")
     @quiet_option
-    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json, quiet):
+    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json, force, quiet):
         """Hold the certificate CERT against simulated arcs, then try to falsify it.
 
         MODEL: a linear loop file for certificates of loop files (intervals in (0, tau*]; --horizon and
@@ -245,6 +250,7 @@ def validate_command() -> click.Command:
             budget = budget if two else 0
             if out_dir is not None:
                 check_out_folder(out_dir, VALIDATE_FILES)
+                check_not_another_run(out_dir, "validate", force=force)
             with ExitStack() as stack:
                 if out_dir is not None:
                     made = [p for p in (out_dir, *out_dir.parents) if not os.path.lexists(p)]

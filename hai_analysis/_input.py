@@ -188,6 +188,11 @@ _BIG = 2 ** 1023          # integers beyond the float range cannot become number
 
 def _walk(data, path, *, error, expected) -> None:
     """Refuse nesting deeper than :data:`MAX_DEPTH`, duplicate keys and non-finite numbers, with the key path."""
+    if not isinstance(data, (dict, list)):          # a file holding one value (issue 10: was a TypeError here)
+        if (type(data) is float and not math.isfinite(data)) or (type(data) is int and not -_BIG <= data <= _BIG):
+            raise input_error(path, "the number is not finite (or beyond the float range)", "write finite numbers",
+                              error=error, expected=expected)
+        return
     stack = [(data, ())]
     while stack:
         node, parts = stack.pop()

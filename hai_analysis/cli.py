@@ -22,7 +22,7 @@ import click
 import numpy as np
 
 from . import __version__
-from ._atomic import check_out_folder, out_lock, staged_folder
+from ._atomic import check_not_another_run, check_out_folder, out_lock, staged_folder
 from ._cli_common import EXIT_NEGATIVE, HaiGroup, set_output_level
 from ._cli_common import emit as _emit
 from ._cli_common import fail as _fail
@@ -152,7 +152,9 @@ def models_export(name, out, force, overrides) -> None:
               show_default=True, help="Folder for arc.npz, summary.json and figures.")
 @click.option("--no-figures", is_flag=True, help="Do not write figures.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
-def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_order, out_dir, no_figures, as_json):
+@click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")
+def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_order, out_dir, no_figures, as_json,
+             force):
     """Simulate one mission of a built-in model and write the hybrid arc, a summary and figures.
 
     The outputs are written together into a temporary folder beside --out and then moved into it, so a
@@ -176,6 +178,7 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
             raise click.UsageError(f"--k-p must be a positive finite gain [1/s] (a gain <= 0 drives the agents away); "
                                    f"got {k_p:g}. Fix: give e.g. --k-p 4 (the paper uses 4 and 40)")
         check_out_folder(out_dir, ("arc.npz", "summary.json"))
+        check_not_another_run(out_dir, "simulate", force=force)
         spec, config, loop, params = resolve_model(model, parse_overrides(overrides))
         requested = {name: tau for name in loop.samplers.names} if tau is not None else {"plant": tau_p,
                                                                                           "commander": tau_c}
@@ -264,8 +267,9 @@ def check_assumptions_cmd(model, overrides, samples, seed, as_json):
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/paper"),
               show_default=True, help="Folder for the figures and report.json.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")
 @quiet_option
-def paper(out_dir, as_json, quiet):
+def paper(out_dir, as_json, quiet, force):
     """Reproduce the paper's example: figures 2-7 and its reported numbers side by side.
 
     Takes about 6 s (measured on 2 cores); the outputs are written together (all or nothing) into --out."""
@@ -274,6 +278,7 @@ def paper(out_dir, as_json, quiet):
 
     try:
         check_out_folder(out_dir, ("report.json",))
+        check_not_another_run(out_dir, "paper", force=force)
     except HaiError as exc:
         _fail(exc)
     with _lock(out_dir):

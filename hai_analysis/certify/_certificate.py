@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .._errors import CertificateError
+from .._input import is_number
 from ._json_file import check_keys, load_json, save_json
 from ._status import CertificateStatus, Margin
 
@@ -119,9 +121,17 @@ class Certificate:
             margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
         except (KeyError, TypeError, ValueError) as exc:
             raise CertificateError(f"margins must be a list of {{name, value, required}}; {exc}") from None
-        for key in ("tau_star", "tau_periodic_exact"):
-            if data[key] is not None and not isinstance(data[key], (int, float)):
+        for key in ("tau_star", "tau_periodic_exact"):      # a boolean is not a number (issue 10)
+            if data[key] is not None and not (is_number(data[key]) and math.isfinite(data[key])):
                 raise CertificateError(f"'{key}' must be a number or null; got {data[key]!r}")
+        if status is CertificateStatus.CERTIFIED and not (data["tau_star"] is not None and data["tau_star"] > 0):
+            raise CertificateError(f"a certified certificate needs a positive 'tau_star'; got {data['tau_star']!r}")
+        for key in ("loop", "constants", "lyapunov", "solver", "timings"):
+            if not isinstance(data[key], dict):
+                raise CertificateError(f"'{key}' must be an object; got {type(data[key]).__name__} {data[key]!r:.40}")
+        for key in ("reason", "fingerprint"):
+            if not isinstance(data[key], str):
+                raise CertificateError(f"'{key}' must be a string; got {data[key]!r:.40}")
         kw = {k: data[k] for k in REQUIRED_KEYS if k not in ("status", "margins")}
         return cls(status=status, margins=margins, model=data.get("model"), **kw)
 

@@ -137,8 +137,9 @@ class LinearLoop:
         if unknown:
             raise ParameterError(f"unknown key(s) {sorted(unknown)}; allowed keys are {sorted(_FILE_KEYS)}")
         for key in ("A", "B", "K"):
-            if key not in data:
-                raise ParameterError(f"missing key '{key}'; add it as a list of rows, e.g. {key} = [[0.0, 1.0]]")
+            if data.get(key) is None:
+                what = "missing key" if key not in data else "null value of key"
+                raise ParameterError(f"{what} '{key}'; give it as a list of rows, e.g. {key} = [[0.0, 1.0]]")
         name = data.get("name", "loop")
         if not isinstance(name, str):
             raise ParameterError(f"'name' is the {type(name).__name__} {name!r}; write it as a string, e.g. "

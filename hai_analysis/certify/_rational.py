@@ -38,6 +38,15 @@ def frac_scale(X, alpha: Fraction):
     return [[alpha * a for a in r] for r in X]
 
 
+def _show(x: Fraction) -> str:
+    """A rational for a message: as a float where it fits, else its sign and order of magnitude."""
+    try:
+        return f"{float(x):.6g}"
+    except OverflowError:
+        digits = len(str(abs(x.numerator))) - len(str(x.denominator))
+        return f"{'-' if x < 0 else ''}~1e{digits}"
+
+
 def exact_positive_definite(M) -> tuple[bool, str]:
     """Is the (exactly symmetric) rational matrix ``M`` positive definite?
 
@@ -63,7 +72,7 @@ def exact_positive_definite(M) -> tuple[bool, str]:
     for k in range(n):
         piv = A[k][k]
         if piv <= 0:
-            return False, f"pivot {k} = {float(piv):.6g} <= 0"
+            return False, f"pivot {k} = {_show(piv)} <= 0"
         for i in range(k + 1, n):
             if A[i][k] == 0:
                 continue

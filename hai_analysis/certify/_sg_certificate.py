@@ -66,7 +66,8 @@ def _check_certified_structure(data: dict) -> None:
             raise CertificateError(f"block '{name}' lacks key(s) {missing}")
         if not isinstance(b["P"], list) or len(b["P"]) < 2:
             raise CertificateError(f"block '{name}': P must be a list of at least two matrices")
-        if not isinstance(b["uncertain"], list) or len(b["uncertain"]) != len(b["lambda"]):
+        if (not isinstance(b["uncertain"], list) or not isinstance(b["lambda"], list)
+                or len(b["uncertain"]) != len(b["lambda"])):
             raise CertificateError(f"block '{name}': one multiplier per uncertain input is needed")
         for k in ("tau", "a", "beta"):
             if not _number(b[k]) or (k != "beta" and not b[k] > 0):

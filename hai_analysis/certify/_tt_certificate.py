@@ -55,6 +55,10 @@ def _check_certified(data: dict) -> None:
     sysd = data["system"]
     if not isinstance(sysd, dict) or any(k not in sysd for k in SYSTEM_KEYS):
         raise CertificateError(f"'system' needs {list(SYSTEM_KEYS)}")
+    for key in ("F", "E"):
+        if not isinstance(sysd[key], list):
+            raise CertificateError(f"'system.{key}' must be a list (of matrix rows, of matrices); got "
+                                   f"{type(sysd[key]).__name__}")
     seg = data["segments"]
     if not (isinstance(seg, list) and len(seg) == 2 and all(isinstance(s, int) and s >= 1 for s in seg)):
         raise CertificateError("'segments' must be two positive integers [N_p, N_c]")

@@ -92,6 +92,9 @@ def decode(text: str, file: str) -> dict:
     """``tomllib.loads`` with a :class:`ModelFileError` naming the file on bad TOML."""
     try:
         return tomllib.loads(text)
+    except RecursionError:
+        raise ModelFileError("nesting is too deep for the TOML parser (it ran out of stack)", Where(file),
+                             fix="flatten the tables and arrays (a model file needs only a few levels)") from None
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+), column (\d+)", str(exc))
         where = Where(file, None, None, int(m.group(1)), int(m.group(2))) if m else Where(file)

@@ -245,7 +245,8 @@ class SweepSpec:
         if not isinstance(model.get("name"), str):
             raise _fail("model.name", "missing or not a string", "write name = ... with a built-in model "
                         "(hai-analysis models lists them)")
-        raw_settings = _check_keys(model.get("settings", {}), tuple(model.get("settings", {})), "model.settings")
+        raw = model.get("settings", {})
+        raw_settings = _check_keys(raw, tuple(raw) if isinstance(raw, dict) else (), "model.settings")
         settings = {}
         for k, v in raw_settings.items():
             if isinstance(v, (dict, list)) or isinstance(v, bool):
@@ -294,7 +295,8 @@ class SweepSpec:
         if not isinstance(kappa_tab, dict):
             raise _fail("commanders.kappa", "must be a table of distributions", "write [commanders.kappa.trust_rate]")
         kappa = {k: Distribution.from_table(v, f"commanders.kappa.{k}") for k, v in sorted(kappa_tab.items())}
-        simulation = dict(_check_keys(data.get("simulation", {}), tuple(data.get("simulation", {})), "simulation"))
+        raw = data.get("simulation", {})
+        simulation = dict(_check_keys(raw, tuple(raw) if isinstance(raw, dict) else (), "simulation"))
         spec = cls(model["name"], settings, tuple(missions), pairs, horizon, com["n"], com["seed"],
                    kappa, chunk, simulation)
         spec._check_against_model(tuple(per_sampler))
