@@ -255,9 +255,14 @@ def register(main: click.Group) -> None:
     @main.command("tau-bounds")
     @click.argument("model")
     @_certify_options
+    @click.option("--tau-hi", type=float, default=None,
+                  help="Upper end of the tau search [s], two samplers (default: CertifySettings.tau_hi, 8 s).")
+    @click.option("--front-grid", default=None, metavar="T1,T2,...",
+                  help="tau_p values of the trade-off front [s] (default 0.1,0.25,0.5,0.75,1,1.5,2).")
     @click.option("--json", "as_json", is_flag=True, help="Print the bounds as JSON.")
     @quiet_option
-    def tau_bounds(model, mode, method, manifold, items, no_hooks, region_radius, overrides, as_json, quiet):
+    def tau_bounds(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau_hi, front_grid,
+                   as_json, quiet):
         """Print the admissible tau bounds of MODEL and, for two samplers, the trade-off front."""
         from .certify import CertifySettings, certify_linear, exact_periodic_limit
         from .certify import certify as run
@@ -282,7 +287,8 @@ def register(main: click.Group) -> None:
                                         progress=lambda n=1, expect=0: bar(n)) for m in _methods(method)}
                         exact, name = certs["tight"].tau_periodic_exact, loop.name
                     else:
-                        cert = _run_model(method, loop, problem, CertifySettings(front=True), bar)
+                        cert = _run_model(method, loop, problem, _search_settings(method, True, tau_hi, front_grid),
+                                          bar)
                         data = {"status": cert.status.value, "taus": cert.taus, "front": cert.front,
                                 "operating_point": cert.operating_point, "reason": cert.reason}
                         text = cert.summary() + "\n  front (tau_p, largest tau_c): " + (", ".join(

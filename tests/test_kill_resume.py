@@ -8,7 +8,7 @@ checks that it resumed (its cost estimate counts the work kept) and that its
 outputs equal an uninterrupted run with the same seed, exactly, with nothing else left in the
 output folder: no temporary file, no lock, no part files of the validation.
 
-Sizes are small (a reduced paper model over 2 s, 40 arcs of ``linear_hai``) so that the whole
+Sizes are small (a reduced paper model over 20 s, 80 arcs of ``linear_hai``) so that the whole
 file runs in well under a minute; the SIGINT case of the sweep uses the default scheduler
 (a local cluster of worker processes), the others the synchronous one.
 """
@@ -41,7 +41,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CERT = ROOT / "certificates" / "linear_hai" / "design.json"
 #: Longest wait for the first part file or for a process to end (s); far above the expected few seconds.
 TIMEOUT = 120.0
-#: 2 missions x 3 taus x 12 commanders, 4 commanders per task: 6 tasks of 12 short runs.
+#: 2 missions x 3 taus x 12 commanders, 4 commanders per task: 6 tasks of 12 runs, each long enough (20 s
+#: simulated) that the tasks still running cannot all finish between the first part file and the signal.
 SPEC = """\
 [model]
 name = "search_and_rescue"
@@ -51,7 +52,7 @@ n_survivors = 2
 [sweep]
 missions = ["A", "C"]
 tau = [0.5, 1.0, 2.0]
-horizon = 2.0
+horizon = 20.0
 chunk_size = 4
 [commanders]
 n = 12
@@ -66,7 +67,8 @@ atol = 1e-8
 max_step = 0.05
 event_tol = 1e-6
 """
-VALIDATE_ARGS = [str(CERT), "--runs", "40", "--seed", "5", "--falsify", "2"]
+#: 80 arcs are 8 parts of 10: after the first part there are seven left to interrupt.
+VALIDATE_ARGS = [str(CERT), "--runs", "80", "--seed", "5", "--falsify", "2"]
 
 
 def _validate_cli() -> list[str]:
@@ -195,7 +197,7 @@ def test_an_interrupted_validation_resumes_to_the_uninterrupted_report(tmp_path,
     assert not any((out / name).exists() for name in ("arcs.csv", "validation.json", "U.png"))
     [parts] = out.glob("parts-*")
     kept = len(list(parts.glob("arcs-*.json")))
-    assert 1 <= kept < 4                                             # 40 arcs are 4 parts of 10
+    assert 1 <= kept < 8                                             # 80 arcs are 8 parts of 10
     if sig == signal.SIGINT:
         assert sorted(p.name for p in out.iterdir()) == [parts.name] and _temporaries(out) == []
 

@@ -24,9 +24,8 @@ arguments equal those of an earlier one (``hai-analysis paper`` and ``hai-analys
 out/paper``, the quick start's ``paper`` and the command-line section's) is run once.
 
 Small sizes: the README's full-size runs take minutes (numbers in :data:`REDUCED`); those commands are
-run with the size options of :data:`REDUCED` replaced or added, each reason stated there.  Commands
-that have no size option and take far too long for the suite are parsed only and skipped, with the
-measured time (:data:`PARSE_ONLY`).  Commands with a placeholder (``CERT``, ``NAME``, ``FILE``) are
+run with the size options of :data:`REDUCED` replaced or added, each reason stated there.  Every
+command with a size is run (:data:`PARSE_ONLY`, commands parsed but not run, is empty).  Commands with a placeholder (``CERT``, ``NAME``, ``FILE``) are
 prose templates, not commands: they are skipped (parsed where the placeholder is not a file).
 The quick start's own setup steps (``python3 -m venv``, ``pip install``) are what produced the
 environment under test, and ``python -m pytest`` is the suite this file belongs to: not run again.
@@ -69,6 +68,15 @@ REDUCED: dict[str, tuple[tuple[str, object, str], ...]] = {
          "is the paper's smallest tau, below every tau* the README reports (closed form 0.162 s the smallest)"),
         ("--no-front", FLAG, "the (tau_p, tau_c) front is 7 more solves of two-sampler models; one-sampler "
                              "loops have none"),
+        ("--set", lambda a: "n_agents=3" if "--no-hooks" in a else None,
+         "`--no-hooks` on the example: 35 min (README table) for the 21-state dense plant block of 10 agents; "
+         "3 agents give a 7-state block through the same general pipeline (15 s measured); the 10-agent "
+         "certificate is stored and re-verified by tests/test_certify_pipeline.py"),
+    ),
+    "tau-bounds": (
+        ("--tau-hi", "0.1", "273 s measured for the example: the common-tau bisection up to 8 s and the 7-point "
+                            "front; a bracket up to 0.1 s and a one-point front take the same path"),
+        ("--front-grid", "0.1", "one front point instead of seven"),
     ),
     "validate": (
         ("--runs", "2", "README: 1000 arcs, about 4.5 min for the example; 2 arcs take every check and the report"),
@@ -109,13 +117,8 @@ SWEEP_SPEC_SIZES = {
 
 #: ``(subcommand, argument or option that identifies the command, reason)``: parsed by the CLI, not run.
 #: These have no size option; each is measured on this 2-core machine with other jobs running.
-PARSE_ONLY = (
-    ("certify", "--no-hooks", "35 min (README table), the general pipeline on the 21-state dense plant block; "
-                              "its certificate is stored (certificates/search_and_rescue/forced_no_hooks.json) "
-                              "and re-verified by tests/test_certify_pipeline.py"),
-    ("tau-bounds", "search_and_rescue", "273 s measured: the bisection and the 7-point front of the example; "
-                                        "the same pipeline runs here through `certify search_and_rescue`"),
-)
+#: ``(subcommand, marker, reason)`` of commands parsed by the CLI but not run: none today.
+PARSE_ONLY: tuple = ()
 
 #: First words of the setup steps of the quick start, and why they are not run here.
 SETUP_STEPS = {

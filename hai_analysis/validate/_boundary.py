@@ -9,7 +9,11 @@ stable grid point before the first unstable one and that unstable point
 until it is narrower than ``tol``.  Bisection assumes the verdict is monotone
 in tau (stable below the boundary, unstable above); every evaluated point is
 checked against that, and stable points above an unstable one are reported
-in :attr:`BoundaryResult.non_monotone`, never hidden.
+in :attr:`BoundaryResult.non_monotone`, never hidden.  The runs of the whole
+grid, and then of each bisection point, are simulated together on the batched
+engine (:meth:`~hai_analysis.simulate.Simulator.run_batch`, batches of at most
+:data:`BOUNDARY_BATCH`, one call per jump order), which gives each run the arc
+it gives alone.
 
 Criteria ``(criterion, threshold, metric name)``, ``criterion(traj, z0) ->
 (converged, metric)``: :func:`model_convergence` for a built-in model (its
@@ -42,6 +46,8 @@ EQUILIBRIUM_PARTS = ("X", "S", "P", "T", "R")
 DECAY_FRACTION = 0.1
 #: Points of the grid on which the verdict is evaluated before bisection.
 BOUNDARY_GRID_POINTS = 9
+#: Most runs simulated together (one batched call per jump order; their arcs are held in memory at a time).
+BOUNDARY_BATCH = 64
 #: Values of ``sampler`` that vary every sampler's tau together.
 ALL_SAMPLERS = ("both", "all")
 #: Prefix of timer states of a generic HybridSystem, left out of its norm.
@@ -280,6 +286,8 @@ def empirical_boundary(system, initial_states, *, sampler: str = "both", tau_lo:
     """
     from ..loop import ClosedLoop
     from ..simulate import Simulator
+    from ._batched_runs import run_grouped
+    from ._interrupt import check_interrupted
 
     is_loop = isinstance(system, ClosedLoop)
     hybrid = system.hybrid if is_loop else system
@@ -300,21 +308,30 @@ def empirical_boundary(system, initial_states, *, sampler: str = "both", tau_lo:
     if progress is not None:
         progress(0, expect=grid_points * runs_per_tau)
 
-    def verdict(tau: float) -> bool:
-        p = hybrid.params({**params, **{n: tau for n in tau_names}})
-        worst, ok = -np.inf, True
-        for sim in sims.values():
-            for z0 in z0s:
-                good, metric = check(sim.run(z0, (0.0, horizon), params=p), z0)
+    def verdicts(tau_values) -> list[bool]:
+        """The verdicts at ``tau_values``: all their runs (every order, every initial state), a batch per order."""
+        ps = [hybrid.params({**params, **{n: tau for n in tau_names}}) for tau in tau_values]
+        cases = [(k, sim, z0) for k in range(len(ps)) for sim in sims.values() for z0 in z0s]
+        worst, ok = [-np.inf] * len(ps), [True] * len(ps)
+        for start in range(0, len(cases), BOUNDARY_BATCH):   # the arcs of one batch are held at a time
+            group = cases[start:start + BOUNDARY_BATCH]
+            trajs = run_grouped([(sim, z0, ps[k]) for k, sim, z0 in group], (0.0, horizon))
+            check_interrupted()        # an interrupt swallowed by the integrator is not an unstable run
+            for (k, _sim, z0), traj in zip(group, trajs):
+                good, metric = check(traj, z0)
                 if progress is not None:
                     progress()
-                ok &= good
-                worst = max(worst, metric if np.isfinite(metric) else np.inf)
-        evaluated[float(tau)] = (ok, worst)
+                ok[k] &= good
+                worst[k] = max(worst[k], metric if np.isfinite(metric) else np.inf)
+        for tau, k_ok, k_worst in zip(tau_values, ok, worst):
+            evaluated[float(tau)] = (k_ok, k_worst)
         return ok
 
+    def verdict(tau: float) -> bool:
+        return verdicts([tau])[0]
+
     grid = np.linspace(tau_lo, tau_hi, grid_points)
-    flags = [verdict(t) for t in grid]
+    flags = verdicts(grid)                  # the whole grid in one batch per jump order
     if not flags[0]:
         tau, bracket, status = float("nan"), (float("nan"), float(tau_lo)), "unstable already at tau_lo"
     elif all(flags):

@@ -20,7 +20,7 @@ from .._errors import CertificateError, ParameterError
 from ..blocks import TriggerRule
 from ..certify import CertificateLyapunov, CertifySettings, problem_blocks
 
-__all__ = ["CertificateContext", "context_for", "certificate_triggers"]
+__all__ = ["CertificateContext", "context_for", "certificate_triggers", "periodic_rules", "PERIODIC_V"]
 
 
 def _signal_of(oc, op, index: int, s):
@@ -135,6 +135,19 @@ class CertificateContext:
         return self.state_from(rng.normal(size=n) / np.sqrt(n), rng.uniform() ** (1.0 / n))
 
 
+#: ``V`` of the periodic re-assembly (``W = 0``): the guard ``min(eta - tau, W - V)`` is ``min(eta - tau, 1)``,
+#: so a sample is due exactly when the timer reaches ``tau``.  With ``V = W = 0`` the guard was 0 on the whole
+#: jump side, which gave the dense event locator a zero slope and a bisection of about 34 steps per event
+#: (measured: about half the simulation time of a validation; sample times move by 3e-12 s).
+PERIODIC_V = -1.0
+
+
+def periodic_rules(loop) -> tuple:
+    """Trigger rules that sample every sampler of ``loop`` exactly every ``tau_i``."""
+    return tuple(TriggerRule(lambda s: ca.SX(PERIODIC_V), lambda e: ca.SX(0), tau=smp.tau, name=smp.name)
+                 for smp in loop.samplers)
+
+
 def context_for(cert, loop=None, problem=None) -> CertificateContext:
     """Build the :class:`CertificateContext` of a certified two-sampler certificate."""
     if loop is None:
@@ -154,6 +167,5 @@ def context_for(cert, loop=None, problem=None) -> CertificateContext:
     lyap = CertificateLyapunov.from_certificate(cert, oc)
     # check mode certifies the model's own trigger rules; design mode the certificate's
     trig = loop if cert.mode == "check" else loop.with_triggers(*certificate_triggers(cert, loop, oc, op))
-    zero = (TriggerRule(lambda s: ca.SX(0), lambda e: ca.SX(0), tau=smp.tau, name=smp.name) for smp in loop.samplers)
-    per = loop.with_triggers(*zero)
+    per = loop.with_triggers(*periodic_rules(loop))
     return CertificateContext(cert, loop, oc, op, p, data, lyap, trig, per)

@@ -37,6 +37,7 @@ from .._errors import ParameterError
 from ..loop import check_dwell_time
 from ..simulate import SimulationSettings, Simulator
 from ._arc_parts import ARC_BATCH, ArcParts
+from ._batched_runs import run_grouped
 from ._cert_loops import CertificateContext, context_for
 from ._cost import validation_cost
 from ._interrupt import check_interrupted, sigint_guard
@@ -196,7 +197,12 @@ def run_arcs(c: CertificateContext, cert, sims: dict, n_x: int, *, runs: int, se
 
 
 def _run_batches(c, cert, sims, rng, parts, batches, stored, patterns, horizon, keep_arcs, progress) -> list:
-    """The arcs, batch by batch: stored batches replayed (their draws only), the others simulated and saved."""
+    """The arcs, batch by batch: stored batches replayed (their draws only), the others simulated and saved.
+
+    A batch draws its arcs' periods and initial states in arc order (as one arc at a time
+    would), then simulates them with one batched call per simulator (:func:`run_grouped`),
+    whose members give exactly the arcs they give alone.
+    """
     results = []
     for first, n in batches:
         if stored[first] is not None:          # replay the batch's draws (cheap), keep its stored results
@@ -209,16 +215,19 @@ def _run_batches(c, cert, sims, rng, parts, batches, stored, patterns, horizon, 
             if progress is not None:
                 progress(n)
             continue
-        batch = []
+        plan = []                          # the draws, in the order of the serial loop: periods, then z0
         for arc in range(first, first + n):
             pattern = patterns[arc % len(patterns)]
             order = (arc // len(patterns)) % 2
             taus = dict(cert.taus)
             if pattern == "random":
                 taus = {k: v * rng.uniform(RANDOM_PERIOD_MIN, 1.0) for k, v in taus.items()}
-            z0 = c.initial_state(rng)
-            traj = sims[(pattern, order)].run(z0, (0.0, horizon), params=c.params_with(taus))
-            check_interrupted()            # an interrupt swallowed by the integrator is not a failed arc
+            plan.append((arc, pattern, order, taus, c.initial_state(rng)))
+        trajs = run_grouped([(sims[(pattern, order)], z0, c.params_with(taus))
+                             for _arc, pattern, order, taus, z0 in plan], (0.0, horizon))
+        check_interrupted()                # an interrupt swallowed by the integrator is not a failed arc
+        batch = []
+        for (arc, pattern, order, taus, _z0), traj in zip(plan, trajs):
             res = _check_arc(c, arc, pattern, order, taus, traj)
             if arc >= keep_arcs and not any(res.failed.values()):
                 res = res.without_series()

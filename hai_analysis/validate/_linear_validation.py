@@ -34,6 +34,7 @@ from ..library import classical_etc_loop
 from ..loop import check_dwell_time
 from ..simulate import SimulationSettings, Simulator
 from ._arc_parts import ARC_BATCH, ArcParts
+from ._batched_runs import run_grouped
 from ._cert_validation import RANDOM_PERIOD_MIN, U_TOL
 from ._cost import linear_validation_cost
 from ._interrupt import check_interrupted, sigint_guard
@@ -157,7 +158,11 @@ def validate_linear_certificate(cert, loop, *, runs: int = 1000, seed: int = 0, 
 
 
 def _linear_batch(first, count, stored, arcs, parts, rng, sim, U_of, low_of, kappa, lag, progress, *, n, tau, horizon):
-    """One batch of arcs: the stored one replayed (its draws only), else simulated, saved and appended to ``arcs``."""
+    """One batch of arcs: the stored one replayed (its draws only), else simulated, saved and appended to ``arcs``.
+
+    The batch's periods and initial states are drawn in arc order, then its arcs are simulated
+    together (one batched call, :func:`run_grouped`; each member gives the arc it gives alone).
+    """
     if stored[first] is not None:          # replay the batch's draws (cheap), keep its stored results
         for arc in range(first, first + count):
             if arc % 2:
@@ -167,23 +172,26 @@ def _linear_batch(first, count, stored, arcs, parts, rng, sim, U_of, low_of, kap
         if progress is not None:
             progress(count)
         return
-    batch = []
+    plan = []                              # the draws, in the order of the serial loop: period, then x0
     for arc in range(first, first + count):
-        batch.append(_linear_arc(arc, rng, sim, U_of, low_of, kappa, lag, n=n, tau=tau, horizon=horizon))
+        period = tau if arc % 2 == 0 else tau * rng.uniform(RANDOM_PERIOD_MIN, 1.0)
+        x0 = rng.normal(size=n)
+        plan.append((arc, period, x0 / np.linalg.norm(x0)))
+    trajs = run_grouped([(sim, np.r_[x0, x0, 0.0], {"tau": period, "sigma": 0.0}) for _arc, period, x0 in plan],
+                        (0.0, horizon))
+    check_interrupted()                    # an interrupt swallowed by the integrator is not a failed arc
+    batch = []
+    for (arc, period, _x0), traj in zip(plan, trajs):
+        batch.append(_linear_arc(arc, period, traj, U_of, low_of, kappa, lag, n=n, horizon=horizon))
         if progress is not None:
             progress()
     parts.save(first, batch)
     arcs.extend(batch)
 
 
-def _linear_arc(arc, rng, sim, U_of, low_of, kappa, lag, *, n, tau, horizon) -> ArcResult:
-    """Simulate and check arc ``arc`` (periodic at ``tau`` for even, random periods for odd arcs)."""
+def _linear_arc(arc, period, traj, U_of, low_of, kappa, lag, *, n, horizon) -> ArcResult:
+    """Check the simulated arc ``arc`` (periodic at tau for even, a random period for odd arcs)."""
     pattern = ("periodic", "random")[arc % 2]
-    period = tau if pattern == "periodic" else tau * rng.uniform(RANDOM_PERIOD_MIN, 1.0)
-    x0 = rng.normal(size=n)
-    x0 /= np.linalg.norm(x0)
-    traj = sim.run(np.r_[x0, x0, 0.0], (0.0, horizon), params={"tau": period, "sigma": 0.0})
-    check_interrupted()                # an interrupt swallowed by the integrator is not a failed arc
     x, xh, eta = traj.x[:, :n], traj.x[:, n:2 * n], traj.x[:, 2 * n]
     e = xh - x
     U = U_of(x, e, eta)

@@ -2,7 +2,9 @@
 
 :func:`run_sweep` splits the runs into tasks (one mission x a chunk of
 commanders at every tau, one compiled Simulator per task), runs them on a
-Dask scheduler, writes each finished task as a part file (atomically) and
+Dask scheduler (a task is a batch of runs: they are simulated together on the
+batched engine, see :func:`~hai_analysis.validate._sweep_runs.simulate_chunk`),
+writes each finished task as a part file (atomically) and
 finally the whole table ``runs.parquet``.  A rerun with the same spec skips
 the tasks whose part files exist, so an interrupted sweep resumes.
 """

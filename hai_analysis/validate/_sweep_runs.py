@@ -36,6 +36,8 @@ COLUMNS = (
 KAPPA_PREFIX = "kappa_"
 #: Sort key of the table: results do not depend on which task finished first.
 RUN_KEY = ("mission",) + TAU_COLUMNS + ("commander",)
+#: Runs of a task simulated together (one batched call; the arcs of one batch are held in memory at a time).
+SWEEP_BATCH = 64
 #: Integer columns of the table.
 INT_COLUMNS = ("commander",) + SAMPLE_COLUMNS + ("periodic_samples",) + SAVED_COLUMNS
 
@@ -121,7 +123,10 @@ def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
 
     The model is built and compiled once (one
     :class:`~hai_analysis.simulate.Simulator` for the whole task) and only
-    the parameter vector changes between runs.  The convergence criterion is
+    the parameter vector changes between runs; the runs (commanders x taus,
+    in table order) are simulated in batches of :data:`SWEEP_BATCH` on the
+    batched engine (:meth:`~hai_analysis.simulate.Simulator.run_batch`; each
+    member gives the arc it gives alone).  The convergence criterion is
     the model's (:func:`~hai_analysis.validate.model_convergence`), built
     once per commander at its parameters; where it has nothing to converge
     to (no equilibrium for these traits) ``metric`` is ``nan`` and the run
@@ -146,12 +151,13 @@ def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
 
     from ..library import resolve_model
     from ..simulate import SimulationSettings, Simulator
+    from ._batched_runs import run_grouped
     from ._interrupt import check_interrupted
 
     builtin, _, loop, overrides = resolve_model(spec.model, spec.settings)
     present = loop.samplers.names
     sim = Simulator(loop.hybrid, SimulationSettings(**spec.simulation))
-    rows = []
+    runs = []                              # (commander, its traits, criterion, p, taus, z0), in table order
     for c in commanders:
         kappa = spec.commander_kappa(c)
         base = {**overrides, **kappa}
@@ -159,32 +165,40 @@ def simulate_chunk(spec: SweepSpec, mission: str, commanders: Sequence[int]):
         for pair in spec.tau_pairs:
             chosen = {n: v for n, v in zip(SAMPLERS, pair) if v is not None and n in present}
             p = loop.param_values({**base, **loop.tau_overrides(chosen)})
-            taus = loop.taus(p)
-            z0 = builtin.initial_state(loop, mission, p)
-            traj = sim.run(z0, (0.0, spec.horizon), params=p)
-            check_interrupted()            # an interrupt swallowed by the integrator is not a failed run
-            converged, metric, settle = False, float("nan"), float("nan")
-            if found is not None:
-                check, tol, _ = found
-                converged, metric = check(traj, z0)
-                series = getattr(check, "series", None)
-                if converged and series is not None:
-                    settle = settle_time(traj.t, np.asarray(series(traj), dtype=float), tol)
-            counts = {n: traj.sample_count(n) for n in present}
-            periodic = traj.periodic_sample_count(min(taus.values()))
-            total = periodic * len(counts)
-            rows.append({
-                "mission": mission, **{col: taus.get(n, math.nan) for col, n in zip(TAU_COLUMNS, SAMPLERS)},
-                "commander": int(c), **{KAPPA_PREFIX + k: v for k, v in kappa.items()},
-                "metric": float(metric), "converged": bool(converged), "settle_time": settle,
-                **{col: counts.get(n, 0) for col, n in zip(SAMPLE_COLUMNS, SAMPLERS)},
-                "periodic_samples": periodic,
-                **{col: periodic - counts[n] if n in counts else 0 for col, n in zip(SAVED_COLUMNS, SAMPLERS)},
-                "saved_fraction": 1.0 - sum(counts.values()) / total if total else float("nan"),
-                "termination": traj.termination.name, "t_end": float(traj.t[-1]),
-                "certificate_margin": float("nan"),
-            })
+            runs.append((c, kappa, found, p, loop.taus(p), builtin.initial_state(loop, mission, p)))
+    rows = []
+    for start in range(0, len(runs), SWEEP_BATCH):    # batches of runs; only one batch's arcs are held at a time
+        group = runs[start:start + SWEEP_BATCH]
+        trajs = run_grouped([(sim, run[5], run[3]) for run in group], (0.0, spec.horizon))
+        check_interrupted()                # an interrupt swallowed by the integrator is not a failed run
+        rows.extend(_row(mission, present, c, kappa, found, taus, z0, traj)
+                    for (c, kappa, found, _p, taus, z0), traj in zip(group, trajs))
     return typed_frame(pd.DataFrame(rows), tuple(spec.kappa))
+
+
+def _row(mission: str, present, c: int, kappa: dict, found, taus: dict, z0, traj) -> dict:
+    """The table row of one simulated run."""
+    converged, metric, settle = False, float("nan"), float("nan")
+    if found is not None:
+        check, tol, _ = found
+        converged, metric = check(traj, z0)
+        series = getattr(check, "series", None)
+        if converged and series is not None:
+            settle = settle_time(traj.t, np.asarray(series(traj), dtype=float), tol)
+    counts = {n: traj.sample_count(n) for n in present}
+    periodic = traj.periodic_sample_count(min(taus.values()))
+    total = periodic * len(counts)
+    return {
+        "mission": mission, **{col: taus.get(n, math.nan) for col, n in zip(TAU_COLUMNS, SAMPLERS)},
+        "commander": int(c), **{KAPPA_PREFIX + k: v for k, v in kappa.items()},
+        "metric": float(metric), "converged": bool(converged), "settle_time": settle,
+        **{col: counts.get(n, 0) for col, n in zip(SAMPLE_COLUMNS, SAMPLERS)},
+        "periodic_samples": periodic,
+        **{col: periodic - counts[n] if n in counts else 0 for col, n in zip(SAVED_COLUMNS, SAMPLERS)},
+        "saved_fraction": 1.0 - sum(counts.values()) / total if total else float("nan"),
+        "termination": traj.termination.name, "t_end": float(traj.t[-1]),
+        "certificate_margin": float("nan"),
+    }
 
 
 def typed_frame(df, kappa_names: tuple[str, ...]):

@@ -18,15 +18,13 @@ every arc holds several samples of each sampler.
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 from .._errors import ParameterError
-from ..blocks import TriggerRule
 from ..certify import CertifySettings, problem_blocks
 from ..certify._tt_lyapunov import TwoTimerLyapunov
 from ..simulate import SimulationSettings, Simulator
-from ._cert_loops import CertificateContext
+from ._cert_loops import CertificateContext, periodic_rules
 from ._cert_validation import VALIDATION_HORIZON, VALIDATION_MAX_STEP, run_arcs
 from ._validation_report import ValidationReport
 
@@ -58,8 +56,7 @@ def two_timer_context(cert, loop=None, problem=None) -> CertificateContext:
         raise ParameterError("the certificate's fingerprint does not match the model; verify it first")
     settings = CertifySettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in cert.settings.items()})
     p, op, oc, data = problem_blocks(loop, problem, settings, float(cert.region["radius"]))
-    zero = (TriggerRule(lambda s: ca.SX(0), lambda e: ca.SX(0), tau=smp.tau, name=smp.name) for smp in loop.samplers)
-    periodic = loop.with_triggers(*zero)
+    periodic = loop.with_triggers(*periodic_rules(loop))
     return CertificateContext(cert, loop, oc, op, p, data, TwoTimerLyapunov.from_certificate(cert), None, periodic)
 
 
