@@ -15,7 +15,8 @@ periodic limit):
 * Tabuada's loop in the coordinates ``x = T x~``, ``T = diag(1, 1e6)``: ``(T^-1 A T, T^-1 B, K, C T)``
   (the same sampled signal ``y = C x``, so both methods must give the same tau*).
 * A seeded 30-state LQR loop, :func:`random_loop` with 8 inputs (``default_rng(0)``): closed form only;
-  the tight method's SDP on 60 x 60 matrices is far too large for the suite (``test_big_loop_closed_form``).
+  the tight method's SDP (reduced to 38 x 38 matrices) is still far too large to solve in the suite
+  (``test_big_loop_closed_form``, ``test_big_loop_tight_sdp_is_reduced``).
 
 Every assertion states its tolerance.  No timing assertions.
 """
@@ -203,15 +204,35 @@ def test_check_values_unchanged():
 
 
 def test_big_loop_closed_form():
-    """30 states, 8 inputs.  The tight method is not run: a single SDP of its bisection (13 matrices of
-    60 x 60, tau = periodic limit / 4) had not finished after 9.5 minutes at 19.8 GB resident (2 cores,
-    stopped by hand); the bisection needs ten of them."""
+    """30 states, 8 inputs.  The tight method is not run here (measured on the shared 2-core machine, load
+    about 8, December 2026).  Through cvxpy a single SDP of its bisection (13 matrices of 60 x 60, tau =
+    periodic limit / 4) had not finished after 9.5 minutes at 19.8 GB resident.  Assembled directly for
+    Clarabel (``_tight_sdp.py``) the unreduced SDP (64 PSD cones, 111,660 rows, 22,891 variables, 5.2 M
+    nonzeros, built in 6 s at 0.5 GB) needs 8.8 GB in Clarabel's setup and then asks for 8.3 GB more
+    for the factorisation: the memory is Clarabel's KKT system (a dense 1830 x 1830 block per cone) and
+    its fill, not the modelling layer.  The reduced SDP (``ker(BK)`` dropped: 38 x 38 matrices, 45,462
+    rows, 9,394 variables, 1.3 M nonzeros, built in 1.1 s) takes 17 s and 1.6 GB to set up and 3.8 GB
+    after its first interior-point iteration (about 4 minutes per iteration); a solve needs about 25
+    iterations and the bisection ten solves.  See ``test_big_loop_tight_sdp_is_reduced``."""
     c = cert("big", "closed-form")
     assert c.status is CertificateStatus.CERTIFIED, c.reason
     report = verify(c, BIG)
     assert report.accepted, report.message()
     assert 0 < c.tau_star < exact_periodic_limit(BIG)
     assert c.constants["gamma"] >= c.constants["gamma_hinf"]
+
+
+def test_big_loop_tight_sdp_is_reduced():
+    # the tight SDP of the 30-state loop is assembled (not solved: see test_big_loop_closed_form) for the
+    # 38 = 30 + rank(BK) components that feed back; the 22 directions of ker(BK) are completed in closed form
+    from hai_analysis.certify._tight import _TightProblem
+
+    prob = _TightProblem(BIG, 12, "elapsed")
+    assert prob.keep == 38 and prob.Z.shape == (60, 60)
+    assert np.allclose(prob.Z.T @ prob.Z, np.eye(60), atol=1e-12)
+    d = 38
+    assert prob.sdp.layout.n_vars == 13 * d * (d + 1) // 2 - 30 * 8 + 1     # P(0)'s x-e block is not a variable
+    assert sum(k * (k + 1) // 2 for k in prob.sdp.cone_sizes) == prob.sdp.n_rows
 
 
 # --- scale-free margins and the phi ODE ----------------------------------------------------------------

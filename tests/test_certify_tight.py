@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from hai_analysis.certify import classic_loops, exact_periodic_limit, tight_feasible
+from hai_analysis._errors import ParameterError
 from hai_analysis.certify._tight import tight_margins
 
 LOOP = classic_loops()["zhang2001"]
@@ -62,3 +63,98 @@ def test_margins_recomputed_match_claims(sol):
 
 def test_infeasible_above_periodic_limit():
     assert tight_feasible(LOOP, 1.02 * exact_periodic_limit(LOOP)).status.name != "CERTIFIED"
+
+
+# --- the direct Clarabel assembly (_tight_sdp.py) ----------------------------------------------------
+
+def _sym(rng, d):
+    M = rng.normal(size=(d, d))
+    return M + M.T
+
+
+@pytest.mark.parametrize("timer", ["elapsed", "remaining"])
+def test_assembled_cones_are_the_stated_lmis(timer):
+    # b - A x, cone by cone, must be svec of the LMI matrices written out in numpy (random P, any tau_n)
+    from hai_analysis.certify._tight_sdp import TightSDP, svec_index
+    rng = np.random.default_rng(1)
+    d, n, N, mu, tau_n, s = 4, 2, 3, 1e-3, 0.7, 5.0
+    F = rng.normal(size=(d, d))
+    J = np.diag([1.0, 1.0, 0.0, 0.0])
+    sdp = TightSDP(F, J, n, N, timer, mu)
+    P = [_sym(rng, d) for _ in range(N + 1)]
+    P[0][:n, n:] = P[0][n:, :n] = 0.0
+    x = np.zeros(sdp.layout.n_vars)
+    for k, m in enumerate(sdp.layout.maps):
+        x[m[m >= 0]] = P[k].reshape(-1, order="F")[m >= 0]
+    x[sdp.layout.s_index] = s
+    assert all(np.array_equal(Pk, Qk) for Pk, Qk in zip(sdp.layout.unpack(x), P))
+    slack = sdp._b0 + tau_n * sdp._b1 - (sdp._A0 + tau_n * sdp._A1) @ x
+    I2, I4 = np.eye(n), np.eye(d)
+    sign = 1.0 if timer == "elapsed" else -1.0
+    want = [P[0][:n, :n] - I2, s * I2 - P[0][:n, :n], P[0][n:, n:] - I2, s * I2 - P[0][n:, n:]]
+    for k in range(1, N + 1):
+        want += [P[k] - I4, s * I4 - P[k]]
+    for k in range(N):
+        for Q in (P[k], P[k + 1]):
+            want.append(-(sign * N * (P[k + 1] - P[k]) + tau_n * (F.T @ Q + Q @ F)) - tau_n * I4)
+    for k in range(1, N + 1):
+        m = mu * k / N
+        want.append((1 - m) * P[k] - J.T @ P[0] @ J if timer == "elapsed" else P[0] - J.T @ P[k] @ J - m * P[k])
+    pos = 0
+    for M in want:
+        e = M.shape[0]
+        idx = svec_index(e)
+        ref = np.array([M[i, j] * (1.0 if i == j else np.sqrt(2.0)) for j in range(e) for i in range(j + 1)])
+        assert np.allclose(slack[pos:pos + ref.size], ref, rtol=1e-12, atol=1e-12)
+        assert idx[0, e - 1] == e * (e - 1) // 2        # Clarabel's order: upper triangle by columns
+        pos += ref.size
+    assert pos == slack.size
+
+
+def test_reduction_drops_the_undriven_error_directions():
+    # state feedback with one input: e has 2 components, BK e has rank 1, so one e direction is never read
+    from hai_analysis.certify._tight import _TightProblem
+    prob = _TightProblem(LOOP, 12, "elapsed")
+    assert prob.keep == 3 and prob.Z.shape == (4, 4)
+    assert np.allclose(prob.Z.T @ prob.Z, np.eye(4), atol=1e-14)
+
+
+def test_inaccurate_reduced_solve_retries_unreduced_and_never_certifies(monkeypatch):
+    import hai_analysis.certify._tight_sdp as mod
+
+    class Fake:
+        calls = []
+
+        def __init__(self, *a):
+            Fake.calls.append(len(a[3]))                # rows of b
+
+        def solve(self):
+            class S:
+                status, solve_time, x = "AlmostSolved", 0.0, None
+            return S()
+
+    monkeypatch.setattr(mod.clarabel, "DefaultSolver", Fake)
+    s = tight_feasible(LOOP, 0.5)
+    assert s.status.name == "SOLVER_INACCURATE" and s.P is None and "unreduced" in s.reason
+    assert len(Fake.calls) == 2 and Fake.calls[1] > Fake.calls[0]     # reduced, then the unreduced SDP
+
+
+def test_solver_exception_is_solver_error(monkeypatch):
+    import hai_analysis.certify._tight_sdp as mod
+
+    def boom(*_a):
+        raise ValueError("bad cone")
+
+    monkeypatch.setattr(mod.clarabel, "DefaultSolver", boom)
+    s = tight_feasible(LOOP, 0.5)
+    assert s.status.name == "SOLVER_ERROR" and "bad cone" in s.reason and s.P is None
+
+
+def test_a_loop_too_large_for_the_tight_sdp_is_refused_before_work():
+    """The 30-state loop's reduced SDP has 38 rows: refused with the limit named, not run for hours."""
+    from hai_analysis.certify import certify_linear, random_loop
+    from hai_analysis.certify._tight import TIGHT_MAX_ROWS
+
+    big = random_loop(np.random.default_rng(0), 30, 8, name="lqr-30")
+    with pytest.raises(ParameterError, match=f"limit of {TIGHT_MAX_ROWS}.*closed-form"):
+        certify_linear(big, method="tight")

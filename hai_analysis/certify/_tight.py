@@ -40,13 +40,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 
 from .._errors import ParameterError
 from ._hinf import balance_diagonal
 from ._loop import LinearLoop
-from ._status import CertificateStatus, Margin, NumericalError, margin_of, solve_problem
+from ._status import CertificateStatus, Margin, NumericalError, SolveOutcome, margin_of
+from ._tight_sdp import TightSDP, cascade_basis
 
 __all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "TIMERS"]
 
@@ -56,6 +56,16 @@ TIGHT_GRID_SEGMENTS = 12
 TIGHT_BISECTION_STEPS = 9
 #: Jump LMIs ask P(eta_k) - J'P(0)J >= JUMP_MARGIN * (k/N) P(eta_k) (scale-free strictness).
 JUMP_MARGIN = 1e-3
+#: Weight of the driven block in the lifted candidate: ``rho = 1 / (divisor tau_n ||F21||^2)`` (capped at 1).
+CASCADE_WEIGHT_DIVISOR = 8.0
+#: Statuses of the reduced solve after which the unreduced SDP is tried at the same tau.
+RETRY_FULL = (CertificateStatus.SOLVER_INACCURATE, CertificateStatus.SOLVER_ERROR)
+#: Largest ``n + p`` for that retry (Clarabel's KKT memory grows like ``(n + p)^4`` per cone: > 17 GB at 60).
+RETRY_FULL_MAX_ROWS = 24
+#: Largest reduced SDP (``n + rank(BK)`` rows) the tight method attempts: the 30-state loop of the tests
+#: (38 rows) needed 3.8 GB and about 4 minutes per interior-point iteration, some 25 per solve and ten
+#: solves per bisection; it is refused before work instead of running for hours.
+TIGHT_MAX_ROWS = 24
 TIMERS = ("elapsed", "remaining")
 
 
@@ -94,7 +104,7 @@ def tight_margins(loop: LinearLoop, P, tau: float, timer: str = "elapsed") -> tu
 
 
 class _TightProblem:
-    """The SDP for one loop and grid, with ``tau`` as a cvxpy Parameter (compiled once).
+    """The SDP for one loop and grid, assembled once (:class:`~._tight_sdp.TightSDP`), solved at any ``tau``.
 
     Solved in balanced, time-normalised coordinates: ``xi = T xi~`` with ``T = diag(t)``
     (:func:`~hai_analysis.certify._hinf.balance_diagonal` of ``F``), ``F~ = T^-1 F T``, and time measured in units of
@@ -102,6 +112,14 @@ class _TightProblem:
     ``dP/deta + F'P + PF <= -omega I`` (``-I`` in normalised time), so the SDP is the same for
     ``A, B -> s A, s B`` up to rounding and its ``tau`` scales by ``1/s``.  ``P_k = T^-T P~_k T^-1``
     is mapped back and every margin is recomputed in the loop's own coordinates.
+
+    Reduction (a restriction of the search to ``P`` block diagonal in these coordinates; the claim and
+    its recheck are unchanged): in the orthogonal coordinates
+    ``e~ = V [a; b]`` of :func:`~._tight_sdp.cascade_basis` the components ``b`` (the null space of the
+    ``e`` columns of ``F~``, ``ker(BK)``) are driven by ``[x; a]`` and read by nothing, and a sample resets
+    them.  The SDP is solved for ``[x; a]`` only (``n + rank(BK)`` rows instead of ``n + p``) and the
+    candidate is completed by ``rho_k I`` on ``b`` (:meth:`_lift`).  If that solve is inaccurate or fails,
+    the unreduced SDP is tried at the same ``tau`` when it has at most :data:`RETRY_FULL_MAX_ROWS` rows.
     """
 
     def __init__(self, loop: LinearLoop, segments: int, timer: str):
@@ -114,35 +132,69 @@ class _TightProblem:
         omega = float(np.linalg.norm(Fb, 2))
         self.omega = omega if np.isfinite(omega) and omega > 0 else 1.0
         Fn = Fb / self.omega
-        d, n = F.shape[0], loop.n_states
-        eye = np.eye(d)
-        self.tau_n = cp.Parameter(nonneg=True, value=1.0)   # tau * omega
-        self.P = [cp.Variable((d, d), symmetric=True) for _ in range(segments + 1)]
-        s = cp.Variable()
-        cons = [self.P[0][:n, n:] == 0]
-        for Pk in self.P:
-            cons += [Pk >> eye, Pk << s * eye]
-        sign = 1.0 if timer == "elapsed" else -1.0
-        for k in range(segments):
-            dPs = segments * (self.P[k + 1] - self.P[k])           # dP/ds with s = eta/tau
-            for Q in (self.P[k], self.P[k + 1]):
-                M = sign * dPs + self.tau_n * (Fn.T @ Q + Q @ Fn)
-                cons.append(0.5 * (M + M.T) << -self.tau_n * eye)   # i.e. dP/deta + F'P + PF <= -omega I
-        for k in range(1, segments + 1):
-            jm = self.P[k] - J.T @ self.P[0] @ J if timer == "elapsed" else self.P[0] - J.T @ self.P[k] @ J
-            cons.append(0.5 * (jm + jm.T) >> JUMP_MARGIN * (k / segments) * self.P[k])
-        self.problem = cp.Problem(cp.Minimize(s), cons)
-        self.loop, self.timer = loop, timer
+        n, d = loop.n_states, F.shape[0]
+        V, r = cascade_basis(Fn, n)
+        self.Z = np.eye(d)
+        self.Z[n:, n:] = V                                   # xi~ = Z zeta, zeta = [x; a; b], Z orthogonal
+        Fz = self.Z.T @ Fn @ self.Z
+        self.keep = n + r
+        self.F21 = Fz[self.keep:, :self.keep]                # b' = F21 [x; a]: b is driven, never read
+        Jr = np.zeros((self.keep, self.keep))
+        Jr[:n, :n] = np.eye(n)
+        self.sdp = TightSDP(Fz[:self.keep, :self.keep], Jr, n, segments, timer, JUMP_MARGIN)
+        self._Fn, self._J, self._full = Fn, J, None         # the unreduced SDP, built on first need
+        self.loop, self.timer, self.segments = loop, timer, int(segments)
+
+    def check_size(self) -> "_TightProblem":
+        """Refuse, before any solve, an SDP above :data:`TIGHT_MAX_ROWS` rows; returns ``self``."""
+        if self.keep > TIGHT_MAX_ROWS:
+            raise ParameterError(
+                f"the tight method's SDP for {self.loop.name} has {self.keep} rows (n + rank(BK)), above its limit "
+                f"of {TIGHT_MAX_ROWS} (TIGHT_MAX_ROWS): each interior-point iteration would take minutes and "
+                "gigabytes. Fix: use method 'closed-form' (any size), or reduce the loop")
+        return self
+
+    def _lift(self, Pr: list[np.ndarray], tau_n: float) -> list[np.ndarray]:
+        """``P~_k`` (normalised, balanced) from the reduced solution: ``Z blockdiag(P_r,k, rho_k I) Z'``.
+
+        ``rho_k = rho (2 - k/N)`` (elapsed) or ``rho (1 + k/N)`` (remaining) decreases along the flow at the
+        normalised rate ``rho``; with ``rho_k <= 2 rho`` the Schur complement of the flow LMI's ``b`` block
+        costs at most ``4 rho tau_n^2 ||F21||^2 <= (4 / CASCADE_WEIGHT_DIVISOR) tau_n``, half of the
+        reduced LMI's margin ``tau_n``.  Only a candidate: every margin is recomputed afterwards.
+        """
+        d, keep, N = self.Z.shape[0], self.keep, self.segments
+        if keep == d:
+            return Pr
+        g2 = float(np.linalg.norm(self.F21, 2)) ** 2
+        rho = 1.0 if g2 == 0.0 else min(1.0, 1.0 / (CASCADE_WEIGHT_DIVISOR * tau_n * g2))
+        out = []
+        for k, Pk in enumerate(Pr):
+            Pz = np.zeros((d, d))
+            Pz[:keep, :keep] = Pk
+            frac = 2.0 - k / N if self.timer == "elapsed" else 1.0 + k / N
+            Pz[keep:, keep:] = rho * frac * np.eye(d - keep)
+            out.append(self.Z @ Pz @ self.Z.T)
+        return out
 
     def solve(self, tau: float) -> TightSolution:
-        self.tau_n.value = float(tau) * self.omega
-        out = solve_problem(self.problem, f"tight method (timer={self.timer}, tau={tau:.6g})")
-        if out.status is not CertificateStatus.CERTIFIED:
+        tau_n = float(tau) * self.omega
+        block = f"tight method (timer={self.timer}, tau={tau:.6g})"
+        out, Pr = self.sdp.solve(tau_n, block)
+        Pn = None if Pr is None else self._lift(Pr, tau_n)
+        if out.status in RETRY_FULL and self.keep < self.Z.shape[0] <= RETRY_FULL_MAX_ROWS:
+            # another formulation of the same LMIs: the unreduced SDP (the solver discipline of issue 8)
+            if self._full is None:
+                self._full = TightSDP(self._Fn, self._J, self.loop.n_states, self.segments, self.timer,
+                                      JUMP_MARGIN)
+            first = out
+            out, Pn = self._full.solve(tau_n, f"{block}, unreduced after '{first.cvxpy_status}'")
+            out = SolveOutcome(out.status, out.reason, out.cvxpy_status, first.solve_time + out.solve_time)
+        if out.status is not CertificateStatus.CERTIFIED or Pn is None:
             return TightSolution(out.status, out.reason, tau, None, (), out.solve_time)
         ti = 1.0 / self.t
         P = []
-        for var in self.P:
-            Pk = 0.5 * (var.value + var.value.T) * ti[:, None] * ti[None, :]     # T^-T P~ T^-1
+        for Pt in Pn:
+            Pk = 0.5 * (Pt + Pt.T) * ti[:, None] * ti[None, :]     # T^-T P~ T^-1
             P.append(0.5 * (Pk + Pk.T))
         if not all(np.all(np.isfinite(Pk)) for Pk in P):
             return TightSolution(CertificateStatus.NUMERICAL_ERROR, "tight method: P mapped back to the loop's "
@@ -184,7 +236,7 @@ def tight_feasible(loop: LinearLoop, tau: float, segments: int = TIGHT_GRID_SEGM
     _check_args(loop, segments, timer)
     if not tau > 0:
         raise ParameterError(f"tau must be > 0; got {tau!r}")
-    return _TightProblem(loop, segments, timer).solve(tau)
+    return _TightProblem(loop, segments, timer).check_size().solve(tau)
 
 
 def tight_tau(loop: LinearLoop, tau_max: float, segments: int = TIGHT_GRID_SEGMENTS, timer: str = "elapsed",
@@ -196,7 +248,7 @@ def tight_tau(loop: LinearLoop, tau_max: float, segments: int = TIGHT_GRID_SEGME
     bisection.  Returns the best certified solution (or ``None``) and the trace.
     """
     _check_args(loop, segments, timer)
-    prob = _TightProblem(loop, segments, timer)
+    prob = _TightProblem(loop, segments, timer).check_size()
     lo, hi, best, trace = 0.0, float(tau_max), None, []
     first = prob.solve(hi)
     trace.append(first)
