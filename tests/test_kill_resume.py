@@ -86,9 +86,15 @@ def _env(progress: str) -> dict:
     return {**os.environ, ENV_VAR: progress}
 
 
+def _default_sigint() -> None:
+    # a pytest-xdist worker may run with SIGINT ignored; an ignored signal stays ignored across exec, and
+    # Python then installs no KeyboardInterrupt handler: the child would never see the Ctrl-C under test
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(cmd: list[str], cwd: Path) -> subprocess.Popen:
     return subprocess.Popen(cmd, cwd=cwd, env=_env("0"), start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
 
 
 def _interrupt_after_first_part(proc: subprocess.Popen, pattern: str, folder: Path, sig: int):

@@ -125,6 +125,8 @@ SETUP_STEPS = {
     ("python3", "-m", "venv"): "the quick start's own setup: the environment under test is its result",
     ("pip", "install"): "the quick start's own setup: the environment under test is its result",
     ("python", "-m", "pytest"): "the test suite that this test is part of",
+    ("python", "benchmarks/run_all.py"): "the benchmarks: tests/test_benchmarks_quick.py runs `run_all.py --quick`; "
+                                         "the full mode measures (17 min) and tests nothing more",
 }
 
 PLACEHOLDER = re.compile(r"\b[A-Z][A-Z_]{2,}\b")
