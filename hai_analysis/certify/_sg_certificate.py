@@ -87,6 +87,27 @@ def _check_certified_structure(data: dict) -> None:
         raise CertificateError("'taus' must give a positive number for samplers 'plant' and 'commander'")
 
 
+def read_head(data, kind: str, required, version: str) -> tuple[CertificateStatus, tuple[Margin, ...]]:
+    """Kind, format version and keys of a two-sampler certificate file, then its status, margins and model.
+
+    Raises
+    ------
+    CertificateError
+        Naming what is wrong and the fix.
+    """
+    if not isinstance(data, dict) or data.get("kind") != kind:
+        raise CertificateError(f"kind {data.get('kind') if isinstance(data, dict) else None!r} is not {kind!r}")
+    check_keys(data, required, version)
+    try:
+        status = CertificateStatus(data["status"])
+        margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CertificateError(f"bad status or margins: {exc}") from None
+    if not isinstance(data["model"], dict) or not isinstance(data["model"].get("name"), str):
+        raise CertificateError("'model' must be an object with the model's 'name'")
+    return status, margins
+
+
 class TwoSamplerFile:
     """What every two-sampler certificate file offers: status, the taus by sampler, save and load."""
 
@@ -189,16 +210,7 @@ class SmallGainCertificate(TwoSamplerFile):
     @classmethod
     def from_dict(cls, data: dict) -> "SmallGainCertificate":
         """Validate format version, kind and keys (clear :class:`CertificateError`), then build."""
-        if not isinstance(data, dict) or data.get("kind") != SG_KIND:
-            raise CertificateError(f"kind {data.get('kind') if isinstance(data, dict) else None!r} is not {SG_KIND!r}")
-        check_keys(data, SG_REQUIRED_KEYS, SG_FORMAT_VERSION)
-        try:
-            status = CertificateStatus(data["status"])
-            margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise CertificateError(f"bad status or margins: {exc}") from None
-        if not isinstance(data["model"], dict) or not isinstance(data["model"].get("name"), str):
-            raise CertificateError("'model' must be an object with the model's 'name'")
+        status, margins = read_head(data, SG_KIND, SG_REQUIRED_KEYS, SG_FORMAT_VERSION)
         if status is CertificateStatus.CERTIFIED:
             _check_certified_structure(data)
         kw = {k: data[k] for k in SG_REQUIRED_KEYS if k not in ("status", "margins")}

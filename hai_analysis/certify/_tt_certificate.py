@@ -16,8 +16,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .._errors import CertificateError
-from ._json_file import check_keys
-from ._sg_certificate import TwoSamplerFile, _number, _plain
+from ._sg_certificate import TwoSamplerFile, _number, _plain, read_head
 from ._status import CertificateStatus, Margin
 from ._two_timer import TwoTimerSystem
 
@@ -162,16 +161,7 @@ class TwoTimerCertificate(TwoSamplerFile):
     @classmethod
     def from_dict(cls, data: dict) -> "TwoTimerCertificate":
         """Validate format version, kind and keys (clear :class:`CertificateError`), then build."""
-        if not isinstance(data, dict) or data.get("kind") != TT_KIND:
-            raise CertificateError(f"kind {data.get('kind') if isinstance(data, dict) else None!r} is not {TT_KIND!r}")
-        check_keys(data, TT_REQUIRED_KEYS, TT_FORMAT_VERSION)
-        try:
-            status = CertificateStatus(data["status"])
-            margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise CertificateError(f"bad status or margins: {exc}") from None
-        if not isinstance(data["model"], dict) or not isinstance(data["model"].get("name"), str):
-            raise CertificateError("'model' must be an object with the model's 'name'")
+        status, margins = read_head(data, TT_KIND, TT_REQUIRED_KEYS, TT_FORMAT_VERSION)
         if status is CertificateStatus.CERTIFIED:
             _check_certified(data)
         kw = {k: data[k] for k in TT_REQUIRED_KEYS if k not in ("status", "margins", "lambda")}

@@ -26,7 +26,7 @@ from ._rational import exact_positive_definite, frac_add, frac_matmul, frac_scal
 from ._tt_certificate import TwoTimerCertificate
 from ._two_timer import TT_SEGMENTS, TwoTimerSystem, structural_defects, triangles, two_timer_margins
 from ._verify import VerificationReport
-from ._verify_general import EXACT_MAX_ROWS, MATRIX_TOL, _check, _close
+from ._verify_general import EXACT_MAX_ROWS, MATRIX_TOL, _check, _close, start_checks
 
 __all__ = ["verify_two_timer"]
 
@@ -132,14 +132,7 @@ def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProb
     from ._dense import problem_blocks
     from ._tt_pipeline import certify_two_timer
 
-    problem = problem or CertificationProblem()
-    settings = settings or CertifySettings(**{k: tuple(v) if isinstance(v, list) else v
-                                             for k, v in cert.settings.items()})
-    fp = loop.fingerprint(problem.params)
-    checks = [_check("fingerprint", fp == cert.fingerprint,
-                     "the model hashes to the stored fingerprint" if fp == cert.fingerprint
-                     else f"fingerprint {fp[:12]}... != stored {cert.fingerprint[:12]}... (another model, or other "
-                     "parameter values)")]
+    problem, settings, checks = start_checks(cert, loop, problem, settings)
     if not checks[0].passed:
         return VerificationReport(tuple(checks))
     if not cert.certified:

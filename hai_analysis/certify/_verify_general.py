@@ -79,6 +79,19 @@ def _same_block(stored: LinearBlock, block: LinearBlock, rec: dict, coords) -> b
             and c.get("decoupled") == coords.decoupled)
 
 
+def start_checks(cert, loop, problem, settings):
+    """``(problem, settings, [fingerprint check])``: the defaults and the first check of every two-sampler kind."""
+    problem = problem or CertificationProblem()
+    settings = settings or CertifySettings(**{k: tuple(v) if isinstance(v, list) else v
+                                             for k, v in cert.settings.items()})
+    fp = loop.fingerprint(problem.params)
+    check = _check("fingerprint", fp == cert.fingerprint,
+                   "the model hashes to the stored fingerprint" if fp == cert.fingerprint
+                   else f"fingerprint {fp[:12]}... != stored {cert.fingerprint[:12]}... (another model, or other "
+                   "parameter values)")
+    return problem, settings, [check]
+
+
 def _frac_flow(block: LinearBlock, Q, dP, a: Fraction, beta: Fraction, lam) -> list:
     """``-M`` of :func:`lmi_flow_matrix` in exact rational arithmetic, symmetrised exactly."""
     n, m = block.n, block.n_other
@@ -275,14 +288,7 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
         return verify_two_timer(cert, loop, problem, settings)
     if not isinstance(cert, SmallGainCertificate):
         return VerificationReport((_check("kind", False, f"not a certificate: {type(cert).__name__}"),))
-    problem = problem or CertificationProblem()
-    settings = settings or CertifySettings(**{k: tuple(v) if isinstance(v, list) else v
-                                             for k, v in cert.settings.items()})
-    fp = loop.fingerprint(problem.params)
-    checks = [_check("fingerprint", fp == cert.fingerprint,
-                     "the model hashes to the stored fingerprint" if fp == cert.fingerprint
-                     else f"fingerprint {fp[:12]}... != stored {cert.fingerprint[:12]}... (another model, or other "
-                     "parameter values)")]
+    problem, settings, checks = start_checks(cert, loop, problem, settings)
     if not checks[0].passed:
         return VerificationReport(tuple(checks))
     if not cert.certified:
