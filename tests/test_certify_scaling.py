@@ -14,9 +14,9 @@ periodic limit):
   unstable (eigenvalues 1.3 +- 0.46j): no sound method may certify it, and it is checked to be refused.
 * Tabuada's loop in the coordinates ``x = T x~``, ``T = diag(1, 1e6)``: ``(T^-1 A T, T^-1 B, K, C T)``
   (the same sampled signal ``y = C x``, so both methods must give the same tau*).
-* A seeded 30-state LQR loop, :func:`random_loop` with 8 inputs (``default_rng(0)``): closed form only;
-  the tight method's SDP (reduced to 38 x 38 matrices) is still far too large to solve in the suite
-  (``test_big_loop_closed_form``, ``test_big_loop_tight_sdp_is_reduced``).
+* A seeded 30-state LQR loop, :func:`random_loop` with 8 inputs (``default_rng(0)``): the closed form's
+  bisection and one tight solve (reduced to 38 x 38 matrices on a 2-segment grid) at a given tau
+  (``test_big_loop_closed_form``, ``test_big_loop_tight``, ``test_big_loop_tight_sdp_is_reduced``).
 
 Every assertion states its tolerance.  No timing assertions.
 """
@@ -204,16 +204,7 @@ def test_check_values_unchanged():
 
 
 def test_big_loop_closed_form():
-    """30 states, 8 inputs.  The tight method is not run here (measured on the shared 2-core machine, load
-    about 8, December 2026).  Through cvxpy a single SDP of its bisection (13 matrices of 60 x 60, tau =
-    periodic limit / 4) had not finished after 9.5 minutes at 19.8 GB resident.  Assembled directly for
-    Clarabel (``_tight_sdp.py``) the unreduced SDP (64 PSD cones, 111,660 rows, 22,891 variables, 5.2 M
-    nonzeros, built in 6 s at 0.5 GB) needs 8.8 GB in Clarabel's setup and then asks for 8.3 GB more
-    for the factorisation: the memory is Clarabel's KKT system (a dense 1830 x 1830 block per cone) and
-    its fill, not the modelling layer.  The reduced SDP (``ker(BK)`` dropped: 38 x 38 matrices, 45,462
-    rows, 9,394 variables, 1.3 M nonzeros, built in 1.1 s) takes 17 s and 1.6 GB to set up and 3.8 GB
-    after its first interior-point iteration (about 4 minutes per iteration); a solve needs about 25
-    iterations and the bisection ten solves.  See ``test_big_loop_tight_sdp_is_reduced``."""
+    """30 states, 8 inputs, by the closed form (any size)."""
     c = cert("big", "closed-form")
     assert c.status is CertificateStatus.CERTIFIED, c.reason
     report = verify(c, BIG)
@@ -222,8 +213,29 @@ def test_big_loop_closed_form():
     assert c.constants["gamma"] >= c.constants["gamma_hinf"]
 
 
+#: Fraction of the periodic limit at which the 30-state loop's tight certificate is asked for in the suite
+#: (a single solve; the bisection's own result is in docs/certify.md).
+BIG_TIGHT_FRACTION = 0.25
+
+
+def test_big_loop_tight():
+    """30 states, 8 inputs, by the tight method: the reduced SDP has 38 rows, above the full grid's 24, so
+    ``P(eta)`` has 2 segments (one solve took 40-120 s on the shared 2-core machine with Clarabel's faer
+    factorisation, December 2026; before, through qdldl, about 4 minutes per interior-point iteration on
+    the 12-segment grid).  One feasibility solve at a quarter of the periodic limit, 6.6 times the closed
+    form's tau*: certified, every margin rechecked in numpy and by ``verify``."""
+    lim = exact_periodic_limit(BIG)
+    c = certify_linear(BIG, "tight", tau=BIG_TIGHT_FRACTION * lim)
+    assert c.status is CertificateStatus.CERTIFIED, c.reason
+    assert c.constants["segments"] == 2 and len(c.lyapunov["P_grid"]) == 3
+    report = verify(c, BIG)
+    assert report.accepted, report.message()
+    assert c.tau_star == pytest.approx(BIG_TIGHT_FRACTION * lim, rel=1e-15) and c.tau_star < lim
+    assert c.tau_star > cert("big", "closed-form").tau_star
+
+
 def test_big_loop_tight_sdp_is_reduced():
-    # the tight SDP of the 30-state loop is assembled (not solved: see test_big_loop_closed_form) for the
+    # the tight SDP of the 30-state loop on the full 12-segment grid is assembled (not solved) for the
     # 38 = 30 + rank(BK) components that feed back; the 22 directions of ker(BK) are completed in closed form
     from hai_analysis.certify._tight import _TightProblem
 

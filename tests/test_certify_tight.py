@@ -151,10 +151,26 @@ def test_solver_exception_is_solver_error(monkeypatch):
 
 
 def test_a_loop_too_large_for_the_tight_sdp_is_refused_before_work():
-    """The 30-state loop's reduced SDP has 38 rows: refused with the limit named, not run for hours."""
+    """40 states and 8 inputs: a reduced SDP of 48 rows, above TIGHT_MAX_ROWS (40), refused with the limit
+    named and the closed form suggested, not run for hours."""
     from hai_analysis.certify import certify_linear, random_loop
-    from hai_analysis.certify._tight import TIGHT_MAX_ROWS
+    from hai_analysis.certify._tight import TIGHT_MAX_ROWS, reduced_rows
 
+    huge = random_loop(np.random.default_rng(1), 40, 8, name="lqr-40")
+    assert reduced_rows(huge) == 48 > TIGHT_MAX_ROWS
+    with pytest.raises(ParameterError, match=f"48 rows .*limit of {TIGHT_MAX_ROWS}.*closed-form"):
+        certify_linear(huge, method="tight")
+
+
+def test_grid_defaults_by_size_and_large_grids_are_refused():
+    """Up to 24 rows the full grid of 12 segments; above, 2 by default and at most 4 (refused before work)."""
+    from hai_analysis.certify import random_loop
+    from hai_analysis.certify._tight import (TIGHT_GRID_SEGMENTS, TIGHT_LARGE_MAX_SEGMENTS, TIGHT_LARGE_SEGMENTS,
+                                             default_segments, reduced_rows, resolve_segments)
+
+    assert default_segments(24) == TIGHT_GRID_SEGMENTS == 12 and default_segments(25) == TIGHT_LARGE_SEGMENTS == 2
+    assert resolve_segments(LOOP, None, "elapsed") == (12, reduced_rows(LOOP)) and reduced_rows(LOOP) <= 24
     big = random_loop(np.random.default_rng(0), 30, 8, name="lqr-30")
-    with pytest.raises(ParameterError, match=f"limit of {TIGHT_MAX_ROWS}.*closed-form"):
-        certify_linear(big, method="tight")
+    assert reduced_rows(big) == 38 and resolve_segments(big, None, "elapsed") == (2, 38)
+    with pytest.raises(ParameterError, match=f"at most {TIGHT_LARGE_MAX_SEGMENTS} segments.*got 12"):
+        tight_feasible(big, 0.01, segments=12)

@@ -17,7 +17,7 @@ from ._periodic import exact_periodic_limit
 from ._status import CertificateStatus, NumericalError, margin_of, solver_record
 from ._tau import closed_form_tau
 from ._lifted import LIFTED_MARGIN_REL, lifted_feasible, lifted_tau
-from ._tight import JUMP_MARGIN, TIGHT_GRID_SEGMENTS, TIMERS, tight_feasible, tight_tau
+from ._tight import JUMP_MARGIN, TIMERS, resolve_segments, tight_feasible, tight_tau
 
 __all__ = ["certify_linear", "emulation_data"]
 
@@ -158,7 +158,8 @@ def _closed_form(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
 
 
 def _tight(loop: LinearLoop, tau, tau_exact, segments, timer, t0) -> Certificate:
-    constants = {"segments": int(segments), "timer": timer, "jump_margin": JUMP_MARGIN}
+    segments = _numeric("reduced_rows", resolve_segments, loop, segments, timer)[0]
+    constants = {"segments": segments, "timer": timer, "jump_margin": JUMP_MARGIN}
     args = (loop, "tight")
     if tau_exact == 0.0:
         return _cert(*args, CertificateStatus.NOT_CERTIFIED,
@@ -222,7 +223,7 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
 
 
 def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | None = None, *,
-                   segments: int = TIGHT_GRID_SEGMENTS, timer: str = "elapsed") -> Certificate:
+                   segments: int | None = None, timer: str = "elapsed") -> Certificate:
     """Certify a minimum inter-sample time for a linear ZOH loop.
 
     Parameters
@@ -240,7 +241,9 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
     tau : float, optional
         Certify this value instead of searching for the largest one.
     segments, timer :
-        Grid and timer convention of the tight method.
+        Grid and timer convention of the tight method; ``segments`` defaults
+        by the size of its reduced SDP (12 segments up to 24 rows, 2 up to the
+        limit of 40, see :mod:`hai_analysis.certify._tight`).
 
     Returns
     -------

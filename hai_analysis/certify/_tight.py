@@ -48,7 +48,8 @@ from ._loop import LinearLoop
 from ._status import CertificateStatus, Margin, NumericalError, SolveOutcome, margin_of
 from ._tight_sdp import TightSDP, cascade_basis
 
-__all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "TIMERS"]
+__all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "TIMERS", "reduced_rows",
+           "default_segments", "resolve_segments", "check_tight_size"]
 
 #: Grid segments of P(eta) on [0, tau].
 TIGHT_GRID_SEGMENTS = 12
@@ -62,10 +63,20 @@ CASCADE_WEIGHT_DIVISOR = 8.0
 RETRY_FULL = (CertificateStatus.SOLVER_INACCURATE, CertificateStatus.SOLVER_ERROR)
 #: Largest ``n + p`` for that retry (Clarabel's KKT memory grows like ``(n + p)^4`` per cone: > 17 GB at 60).
 RETRY_FULL_MAX_ROWS = 24
-#: Largest reduced SDP (``n + rank(BK)`` rows) the tight method attempts: the 30-state loop of the tests
-#: (38 rows) needed 3.8 GB and about 4 minutes per interior-point iteration, some 25 per solve and ten
-#: solves per bisection; it is refused before work instead of running for hours.
-TIGHT_MAX_ROWS = 24
+#: Largest reduced SDP (``n + rank(BK)`` rows) solved on the full grid of :data:`TIGHT_GRID_SEGMENTS`.
+TIGHT_FULL_GRID_MAX_ROWS = 24
+#: Largest reduced SDP the tight method attempts at all.  Between :data:`TIGHT_FULL_GRID_MAX_ROWS` and
+#: this size the grid is coarse (:data:`TIGHT_LARGE_SEGMENTS` by default, at most
+#: :data:`TIGHT_LARGE_MAX_SEGMENTS`): the 30-state loop of the tests (38 rows) takes about 40 s per solve
+#: with 2 segments and about 3.5 minutes with 4 (faer, shared 2-core machine); above 40 rows the cost per
+#: interior-point iteration (dense ``(d (d + 1) / 2)^2`` KKT blocks per cone) grows past minutes.
+TIGHT_MAX_ROWS = 40
+#: Default grid of P(eta) for a reduced SDP above :data:`TIGHT_FULL_GRID_MAX_ROWS` rows.
+TIGHT_LARGE_SEGMENTS = 2
+#: Largest grid accepted for a reduced SDP above :data:`TIGHT_FULL_GRID_MAX_ROWS` rows.
+TIGHT_LARGE_MAX_SEGMENTS = 4
+#: Bisection steps above :data:`TIGHT_FULL_GRID_MAX_ROWS` rows (resolution 1/32 of the bracket).
+TIGHT_LARGE_BISECTION_STEPS = 5
 TIMERS = ("elapsed", "remaining")
 
 
@@ -124,14 +135,7 @@ class _TightProblem:
 
     def __init__(self, loop: LinearLoop, segments: int, timer: str):
         F, J = loop.flow_matrix(), loop.jump_matrix()
-        if not np.all(np.isfinite(F)):
-            raise NumericalError("tight method: the flow matrix F is not finite")
-        scale = balance_diagonal(F)
-        self.t = scale
-        Fb = F * (scale[None, :] / scale[:, None])          # T^-1 F T
-        omega = float(np.linalg.norm(Fb, 2))
-        self.omega = omega if np.isfinite(omega) and omega > 0 else 1.0
-        Fn = Fb / self.omega
+        self.t, self.omega, Fn = _normalised(F)
         n, d = loop.n_states, F.shape[0]
         V, r = cascade_basis(Fn, n)
         self.Z = np.eye(d)
@@ -146,12 +150,8 @@ class _TightProblem:
         self.loop, self.timer, self.segments = loop, timer, int(segments)
 
     def check_size(self) -> "_TightProblem":
-        """Refuse, before any solve, an SDP above :data:`TIGHT_MAX_ROWS` rows; returns ``self``."""
-        if self.keep > TIGHT_MAX_ROWS:
-            raise ParameterError(
-                f"the tight method's SDP for {self.loop.name} has {self.keep} rows (n + rank(BK)), above its limit "
-                f"of {TIGHT_MAX_ROWS} (TIGHT_MAX_ROWS): each interior-point iteration would take minutes and "
-                "gigabytes. Fix: use method 'closed-form' (any size), or reduce the loop")
+        """Refuse, before any solve, an SDP too large for its grid (see :func:`tight_size_limits`)."""
+        check_tight_size(self.loop.name, self.keep, self.segments)
         return self
 
     def _lift(self, Pr: list[np.ndarray], tau_n: float) -> list[np.ndarray]:
@@ -222,9 +222,71 @@ def _check_args(loop: LinearLoop, segments: int, timer: str) -> None:
         raise ParameterError(f"loop must be a LinearLoop; got {type(loop).__name__}")
 
 
-def tight_feasible(loop: LinearLoop, tau: float, segments: int = TIGHT_GRID_SEGMENTS,
+def _normalised(F: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """Balancing ``t`` (``T = diag(t)``), ``omega = ||T^-1 F T||_2`` and ``Fn = T^-1 F T / omega``."""
+    if not np.all(np.isfinite(F)):
+        raise NumericalError("tight method: the flow matrix F is not finite")
+    scale = balance_diagonal(F)
+    Fb = F * (scale[None, :] / scale[:, None])          # T^-1 F T
+    omega = float(np.linalg.norm(Fb, 2))
+    omega = omega if np.isfinite(omega) and omega > 0 else 1.0
+    return scale, omega, Fb / omega
+
+
+def reduced_rows(loop: LinearLoop) -> int:
+    """Rows of the tight method's reduced SDP: ``n + rank(BK)`` (see :class:`_TightProblem`)."""
+    Fn = _normalised(loop.flow_matrix())[2]
+    return loop.n_states + cascade_basis(Fn, loop.n_states)[1]
+
+
+def resolve_segments(loop: LinearLoop, segments: int | None, timer: str) -> tuple[int, int]:
+    """``(segments, rows)``: the grid to use (the default of :func:`default_segments` when ``None``)
+    and the reduced SDP's rows; argument errors raise :class:`ParameterError`."""
+    if not isinstance(loop, LinearLoop):
+        raise ParameterError(f"loop must be a LinearLoop; got {type(loop).__name__}")
+    rows = reduced_rows(loop)
+    segments = default_segments(rows) if segments is None else segments
+    _check_args(loop, segments, timer)
+    return int(segments), rows
+
+
+def default_segments(rows: int) -> int:
+    """Grid of ``P(eta)`` for a reduced SDP of ``rows`` rows: the full grid up to
+    :data:`TIGHT_FULL_GRID_MAX_ROWS`, :data:`TIGHT_LARGE_SEGMENTS` above."""
+    return TIGHT_GRID_SEGMENTS if rows <= TIGHT_FULL_GRID_MAX_ROWS else TIGHT_LARGE_SEGMENTS
+
+
+def default_steps(rows: int) -> int:
+    """Bisection steps for a reduced SDP of ``rows`` rows (fewer for the large, slow solves)."""
+    return TIGHT_BISECTION_STEPS if rows <= TIGHT_FULL_GRID_MAX_ROWS else TIGHT_LARGE_BISECTION_STEPS
+
+
+def check_tight_size(name: str, rows: int, segments: int) -> None:
+    """Raise :class:`ParameterError` for an SDP the tight method does not attempt.
+
+    Up to :data:`TIGHT_FULL_GRID_MAX_ROWS` rows any grid; up to :data:`TIGHT_MAX_ROWS` rows at most
+    :data:`TIGHT_LARGE_MAX_SEGMENTS` segments; above, nothing.
+    """
+    if rows > TIGHT_MAX_ROWS:
+        raise ParameterError(
+            f"the tight method's SDP for {name} has {rows} rows (n + rank(BK)), above its limit "
+            f"of {TIGHT_MAX_ROWS} (TIGHT_MAX_ROWS): each interior-point iteration would take minutes and "
+            "gigabytes. Fix: use method 'closed-form' (any size), or reduce the loop")
+    if rows > TIGHT_FULL_GRID_MAX_ROWS and segments > TIGHT_LARGE_MAX_SEGMENTS:
+        raise ParameterError(
+            f"the tight method's SDP for {name} has {rows} rows (n + rank(BK)), above "
+            f"{TIGHT_FULL_GRID_MAX_ROWS} (TIGHT_FULL_GRID_MAX_ROWS): at most {TIGHT_LARGE_MAX_SEGMENTS} segments "
+            f"(TIGHT_LARGE_MAX_SEGMENTS); got {segments}. Fix: segments <= {TIGHT_LARGE_MAX_SEGMENTS} "
+            f"(default {TIGHT_LARGE_SEGMENTS})")
+
+
+def tight_feasible(loop: LinearLoop, tau: float, segments: int | None = None,
                    timer: str = "elapsed") -> TightSolution:
     """Solve the tight-method LMIs at one ``tau`` and recheck every margin.
+
+    ``segments`` defaults to :func:`default_segments` of the reduced SDP's size (12 up to
+    :data:`TIGHT_FULL_GRID_MAX_ROWS` rows, 2 above); a loop above :data:`TIGHT_MAX_ROWS` rows is refused
+    with :class:`ParameterError` before any work.
 
     Examples
     --------
@@ -233,21 +295,24 @@ def tight_feasible(loop: LinearLoop, tau: float, segments: int = TIGHT_GRID_SEGM
     >>> tight_feasible(loop, 0.3).status.name
     'CERTIFIED'
     """
-    _check_args(loop, segments, timer)
     if not tau > 0:
         raise ParameterError(f"tau must be > 0; got {tau!r}")
+    segments = resolve_segments(loop, segments, timer)[0]
     return _TightProblem(loop, segments, timer).check_size().solve(tau)
 
 
-def tight_tau(loop: LinearLoop, tau_max: float, segments: int = TIGHT_GRID_SEGMENTS, timer: str = "elapsed",
-              steps: int = TIGHT_BISECTION_STEPS) -> tuple[TightSolution | None, list[TightSolution]]:
+def tight_tau(loop: LinearLoop, tau_max: float, segments: int | None = None, timer: str = "elapsed",
+              steps: int | None = None) -> tuple[TightSolution | None, list[TightSolution]]:
     """Bisect on ``tau`` in ``(0, tau_max]`` for the largest certified value.
 
     ``tau_max`` is normally :func:`exact_periodic_limit` (no sound tau can
     exceed it).  Any non-certified solve counts as "not feasible" for the
     bisection.  Returns the best certified solution (or ``None``) and the trace.
+    ``segments`` and ``steps`` default by the reduced SDP's size (:func:`default_segments`,
+    :func:`default_steps`).
     """
-    _check_args(loop, segments, timer)
+    segments, rows = resolve_segments(loop, segments, timer)
+    steps = default_steps(rows) if steps is None else int(steps)
     prob = _TightProblem(loop, segments, timer).check_size()
     lo, hi, best, trace = 0.0, float(tau_max), None, []
     first = prob.solve(hi)

@@ -51,6 +51,10 @@ CLARABEL_STATUS_TO_CVXPY: dict[str, str] = {
     "InsufficientProgress": cps.SOLVER_ERROR,
     "Unsolved": cps.SOLVER_ERROR,
 }
+#: Clarabel's sparse LDL' for the KKT system: faer's supernodal factorisation.  Measured on the shared 2-core
+#: machine (December 2026): 8-state corpus loops 24-26 s per bisection against 50-69 s with the default
+#: (qdldl), the same tau*; the 30-state loop's 2-segment solve 40-60 s against more than 7 minutes.
+DIRECT_SOLVE_METHOD = "faer"
 SQRT2 = float(np.sqrt(2.0))
 #: Relative singular-value threshold below which an ``e`` direction is taken not to feed back (cascade).
 CASCADE_RANK_RTOL = 1e-11
@@ -195,6 +199,7 @@ class TightSDP:
         """Solve at ``tau_n``; the outcome (mapped status) and the ``P_k`` (normalised coordinates) if optimal."""
         settings = clarabel.DefaultSettings()
         settings.verbose = False
+        settings.direct_solve_method = DIRECT_SOLVE_METHOD
         A = (self._A0 + float(tau_n) * self._A1).tocsc()
         b = self._b0 + float(tau_n) * self._b1
         t0 = time.perf_counter()
