@@ -8,6 +8,10 @@ still reports the stages it completed::
 
     .venv/bin/python benchmarks/_bench_worker.py --n-agents 100 --horizon 40 --out /tmp/n100.json
 
+The model is built with the default ``assembly="auto"`` (the swarm's detection and cohesion terms
+pair by pair up to ``PAIRWISE_MAX_AGENTS`` agents, in matrix form above, as every user gets them);
+``--assembly pairwise`` or ``vectorised`` forces one construction, to compare the two.
+
 Stages: ``import`` (``hai_analysis`` imported), ``build``
 (``search_and_rescue(config)``: the CasADi graph and its frozen Functions),
 ``compile`` (``Simulator(loop.hybrid)``: the integrators and mapped guards),
@@ -64,6 +68,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--horizon", type=float, required=True)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--no-baseline", action="store_true")
+    parser.add_argument("--assembly", choices=("auto", "pairwise", "vectorised"), default="auto",
+                        help="construction of the detection and cohesion terms (default: the model's auto)")
     args = parser.parse_args(argv)
     rec: dict = {"n_agents": args.n_agents, "horizon": args.horizon, "mission": MISSION, "tau": TAU,
                  "stages_done": [], "rss_start_mb": _rss_mb()}
@@ -77,6 +83,7 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     from hai_analysis.library import SearchRescueConfig, mission_initial_state, search_and_rescue
     from hai_analysis.library import _search_rescue_params as srp
+    from hai_analysis.library._swarm_terms import resolve_assembly
     from hai_analysis.simulate import Simulator
     done("import", import_s=time.perf_counter() - t0, rss_after_import_mb=_rss_mb())
 
@@ -84,7 +91,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.n_agents > hi:
         srp.SIZE_RANGES["n_agents"] = (lo, args.n_agents)   # this process only; recorded
         rec["size_range_raised"] = f"n_agents range {lo}..{hi} raised to {args.n_agents} in the worker"
-    cfg = SearchRescueConfig(n_agents=args.n_agents)
+    cfg = SearchRescueConfig(n_agents=args.n_agents, assembly=args.assembly)
+    rec["assembly"] = args.assembly
+    rec["assembly_used"] = resolve_assembly(args.assembly, args.n_agents)
     t0 = time.perf_counter()
     loop = search_and_rescue(cfg)
     done("build", build_s=time.perf_counter() - t0, n_z=loop.n_z)

@@ -18,6 +18,7 @@ from typing import Mapping
 from .._errors import CertificateError, ParameterError
 from ..certify import CertificationProblem
 from ._registry import MODELS, BuiltinModel
+from ._swarm_terms import LEGACY_ASSEMBLY
 
 __all__ = ["builtin_problem", "rebuild", "model_record", "verify_builtin"]
 
@@ -100,6 +101,8 @@ def rebuild(record: Mapping, *, mode: str = "design", region_radius=None, model_
     spec = MODELS[name]
     try:
         settings = {k: _tuples(v) for k, v in dict(record.get("settings", {})).items()}
+        if "assembly" in getattr(spec.config_type, "__dataclass_fields__", {}):
+            settings.setdefault("assembly", LEGACY_ASSEMBLY)   # a record from before the setting
         config = spec.config_type(**settings)
         options = dict(record.get("options") or {})
         stored_radius = options.get("region_radius") if "region_radius" in spec.certify_options \

@@ -44,6 +44,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._input import MAX_HORIZON
+from ._swarm_terms import ASSEMBLIES
 
 __all__ = ["SearchRescueConfig", "MISSIONS", "Mission", "TAUS", "KP_VALUES", "HORIZON", "CONVERGENCE_TOL",
            "RESIDUAL_TRANSIENT_END"]
@@ -60,8 +61,9 @@ CONVERGENCE_TOL = 0.01
 RESIDUAL_TRANSIENT_END = 0.4
 
 TWO_PI = 2.0 * np.pi
-#: Allowed sizes ``[lo, hi]``: the graph has n_agents^2 cohesion terms; building it takes about 11 s and
-#: 230 MB at 200 agents (16 s and 420 MB at 300), and about 3.5 s at 1000 survivors (measured).
+#: Allowed sizes ``[lo, hi]``: the graph has n_agents^2 cohesion terms; building it pair by pair takes about
+#: 7 s at 200 agents (20 s at 300), in matrix form (``assembly``, the default above 64 agents) 0.5 s at 200
+#: (1.5 s at 300, 12 s at 1000), and about 3.5 s at 1000 survivors (measured).
 SIZE_RANGES = {"n_agents": (2, 200), "n_survivors": (1, 1000)}
 #: Allowed ranges of the settings that place the survivors (km, fraction of the horizon, s).
 FLOAT_RANGES = {"survivor_spread": (0.0, 1e3), "survivor_window": (0.0, 1.0), "horizon": (0.0, MAX_HORIZON)}
@@ -138,6 +140,17 @@ class SearchRescueConfig:
         Error weights in ``V`` (0.01) and ``W`` (10.01) of both samplers.
     tau_p, tau_c : float
         Minimum inter-sample times (s).
+    survivors : tuple of (float, float), optional
+        Survivor positions (km); drawn from the seed when omitted.
+    assembly : {"auto", "pairwise", "vectorised"}
+        How the graph of the detection and cohesion outputs is built
+        (:mod:`hai_analysis.library._swarm_terms`): agent by agent and pair
+        by pair in Python (the original graph), or in matrix form (same
+        values up to rounding, a different fingerprint, much faster to build
+        for large swarms).  ``"auto"`` (default): pairwise up to
+        :data:`~hai_analysis.library._swarm_terms.PAIRWISE_MAX_AGENTS` agents,
+        so that the paper-sized model and its stored certificates keep their
+        fingerprints, vectorised above.
     """
 
     n_agents: int = 10
@@ -166,13 +179,15 @@ class SearchRescueConfig:
     tau_p: float = 1.0
     tau_c: float = 1.0
     survivors: tuple[tuple[float, float], ...] | None = field(default=None)
+    assembly: Literal["auto", "pairwise", "vectorised"] = "auto"
 
     def __post_init__(self) -> None:
         for name, allowed in (("reference_reading", ("frequency", "typeset")),
                               ("status_reading", ("found_fraction", "typeset")),
                               ("error_reading", ("held", "state")),
                               ("controller", ("proportional", "feedforward")),
-                              ("trigger", ("paper", "periodic"))):
+                              ("trigger", ("paper", "periodic")),
+                              ("assembly", ASSEMBLIES)):
             if getattr(self, name) not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}; got {getattr(self, name)!r}")
         for name, (lo, hi) in SIZE_RANGES.items():

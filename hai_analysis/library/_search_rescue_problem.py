@@ -42,6 +42,7 @@ from ._search_rescue_equilibrium import commander_equilibrium
 from ._search_rescue_manifold import (MANIFOLDS, cohesion_hessian_bound, formation_min_distance, manifold, reduction,
                                       residual_ultimate_bound)
 from ._search_rescue_params import SearchRescueConfig
+from ._swarm_terms import LEGACY_ASSEMBLY
 
 __all__ = ["search_and_rescue_problem", "REGION_RADIUS", "DENSE_REGION_RADIUS", "PARALLEL_TOL", "config_from_record"]
 
@@ -59,6 +60,7 @@ def config_from_record(record: dict) -> SearchRescueConfig:
     """The configuration stored in a certificate's model record."""
     settings = dict(record["settings"])
     settings["survivors"] = tuple(tuple(map(float, s)) for s in settings["survivors"])
+    settings.setdefault("assembly", LEGACY_ASSEMBLY)
     return SearchRescueConfig(**settings)
 
 
