@@ -174,3 +174,19 @@ def test_grid_defaults_by_size_and_large_grids_are_refused():
     assert reduced_rows(big) == 38 and resolve_segments(big, None, "elapsed") == (2, 38)
     with pytest.raises(ParameterError, match=f"at most {TIGHT_LARGE_MAX_SEGMENTS} segments.*got 12"):
         tight_feasible(big, 0.01, segments=12)
+
+def test_an_unreduced_loop_is_mapped_back_from_the_rotated_coordinates():
+    """``random-000`` (3 states, 3 inputs, ``BK`` of full rank): nothing is dropped by the reduction, but the
+    SDP is still solved in the coordinates ``e = V a`` of the SVD.  Its solution once went back unrotated,
+    every recomputed flow margin was about -50 and the loop was not certified at any tau; rotated back it is
+    certified at 0.72 of the periodic limit (0.7207 with 9 bisection steps)."""
+    from hai_analysis.certify import linear_corpus
+    from hai_analysis.certify._tight import _TightProblem
+
+    loop = next(lp for lp in linear_corpus(4) if lp.name == "random-000")
+    prob = _TightProblem(loop, 12, "elapsed")
+    assert prob.keep == prob.Z.shape[0] == 6 and not np.allclose(prob.Z, np.eye(6), atol=1e-3)
+    lim = exact_periodic_limit(loop)
+    sol = tight_feasible(loop, 0.72 * lim)
+    assert sol.status.name == "CERTIFIED", sol.reason
+    assert all(m.ok for m in sol.margins) and len(sol.margins) == 49

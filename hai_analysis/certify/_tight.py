@@ -163,8 +163,8 @@ class _TightProblem:
         reduced LMI's margin ``tau_n``.  Only a candidate: every margin is recomputed afterwards.
         """
         d, keep, N = self.Z.shape[0], self.keep, self.segments
-        if keep == d:
-            return Pr
+        if keep == d:       # nothing to complete, but the solution is still in the rotated coordinates zeta
+            return [self.Z @ Pk @ self.Z.T for Pk in Pr]
         g2 = float(np.linalg.norm(self.F21, 2)) ** 2
         rho = 1.0 if g2 == 0.0 else min(1.0, 1.0 / (CASCADE_WEIGHT_DIVISOR * tau_n * g2))
         out = []
