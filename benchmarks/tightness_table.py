@@ -22,7 +22,7 @@ METHODS = ("closed-form", "tight", "lifted")
 HERE = Path(__file__).resolve().parent
 
 
-def run(n: int, seed: int, methods, timer: str, segments: int) -> pd.DataFrame:
+def run(n: int, seed: int, methods, timer: str, segments: int | None) -> pd.DataFrame:
     rows = []
     for loop in linear_corpus(n, seed=seed):
         exact = exact_periodic_limit(loop)
@@ -59,13 +59,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=20240601)
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     ap.add_argument("--timer", default="elapsed", choices=("elapsed", "remaining"))
-    ap.add_argument("--segments", type=int, default=12)
+    ap.add_argument("--segments", type=int, default=None,
+                    help="tight method's grid (default: by size, 12 segments up to 24 reduced rows)")
     a = ap.parse_args()
     df = run(a.n, a.seed, a.methods, a.timer, a.segments)
     out = HERE / f"tightness_table_n{a.n}.csv"
     df.to_csv(out, index=False, float_format="%.9g")
     print(f"\ncorpus: {len(df)} loops (n={a.n} random, seed={a.seed}, + classic); tight timer={a.timer}, "
-          f"segments={a.segments}; per-loop rows in {out.relative_to(HERE.parent)}\n")
+          f"segments={a.segments or 'by size'}; per-loop rows in {out.relative_to(HERE.parent)}\n")
     print(summary(df, a.methods))
 
 

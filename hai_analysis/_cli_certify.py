@@ -66,6 +66,19 @@ def _linear(model: str):
     return LinearLoop.from_file(model)
 
 
+def _large_loop_note(lin, methods, quiet: bool, as_json: bool) -> None:
+    """Tell the user before a tight solve on a coarse grid (above 24 reduced rows) that it takes minutes."""
+    if quiet or as_json or "tight" not in methods:
+        return
+    from .certify._tight import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
+
+    rows = reduced_rows(lin)
+    if TIGHT_FULL_GRID_MAX_ROWS < rows <= TIGHT_MAX_ROWS:
+        click.echo(f"note: the tight method's SDP for {lin.name} has {rows} rows (above {TIGHT_FULL_GRID_MAX_ROWS}): "
+                   f"P(eta) on {default_segments(rows)} segments; each solve takes about a minute (30 states: "
+                   "7.5 minutes in all on a 2-core machine)", err=True)
+
+
 def _rebuilt(cert, model_file):
     """``(loop, problem)`` of a certificate of a model file, from that file."""
     from .library import rebuild
@@ -234,6 +247,7 @@ def register(main: click.Group) -> None:
                         raise click.UsageError("a linear loop has one sampler: use --tau")
                     lin = _linear(model)
                     _methods(method)                     # refuses two-timer for one sampler
+                    _large_loop_note(lin, (method or "tight",), quiet, as_json)
                     bar(0, expect=1)
                     cert = certify_linear(lin, method=method, tau=tau)
                     bar()
@@ -271,6 +285,7 @@ def register(main: click.Group) -> None:
             with progress_bar("tau-bounds", quiet, as_json) as bar:
                 if _is_file_model(model):
                     lin = _linear(model)
+                    _large_loop_note(lin, _methods(method), quiet, as_json)
                     bar(0, expect=len(_methods(method)))
                     certs = {}
                     for m in _methods(method):

@@ -190,3 +190,19 @@ def test_an_unreduced_loop_is_mapped_back_from_the_rotated_coordinates():
     sol = tight_feasible(loop, 0.72 * lim)
     assert sol.status.name == "CERTIFIED", sol.reason
     assert all(m.ok for m in sol.margins) and len(sol.margins) == 49
+
+
+def test_the_cli_warns_before_a_coarse_grid_solve(capsys):
+    """Above 24 reduced rows the CLI says, before the solve, that the tight method takes minutes; not for small
+    loops, not with --quiet or --json, not when the tight method is not run."""
+    from hai_analysis._cli_certify import _large_loop_note
+    from hai_analysis.certify import random_loop
+
+    big = random_loop(np.random.default_rng(0), 30, 8, name="lqr-30")
+    _large_loop_note(big, ("closed-form", "tight"), False, False)
+    err = capsys.readouterr().err
+    assert "lqr-30 has 38 rows (above 24)" in err and "2 segments" in err
+    for args in ((big, ("tight",), True, False), (big, ("tight",), False, True), (big, ("closed-form",), False, False),
+                 (LOOP, ("tight",), False, False)):
+        _large_loop_note(*args)
+        assert capsys.readouterr().err == ""
