@@ -32,13 +32,16 @@ T_END = 10.05  # 100 samples; not a multiple of tau
 X0 = np.array([1.0, -0.5])
 REPEATS = 5
 
+#: The loop's flow is affine, so ``flow_solver="auto"`` would take the exact path: every integrator row
+#: forces integration; the exact path is its own row.
 SETTINGS = {
-    "cvodes adams (default)": SimulationSettings(),
-    "cvodes bdf": SimulationSettings(multistep="bdf"),
-    "cvodes adams rtol=1e-10": SimulationSettings(rtol=1e-10, atol=1e-12),
-    "rk4, 4 steps / grid interval": SimulationSettings(integrator="rk"),
-    "rk4, 1 step / grid interval": SimulationSettings(integrator="rk", rk_substeps=1),
-    "cvodes adams, chunk_steps=10": SimulationSettings(chunk_steps=10),
+    "cvodes adams (default integrator)": SimulationSettings(flow_solver="integrate"),
+    "cvodes bdf": SimulationSettings(multistep="bdf", flow_solver="integrate"),
+    "cvodes adams rtol=1e-10": SimulationSettings(rtol=1e-10, atol=1e-12, flow_solver="integrate"),
+    "rk4, 4 steps / grid interval": SimulationSettings(integrator="rk", flow_solver="integrate"),
+    "rk4, 1 step / grid interval": SimulationSettings(integrator="rk", rk_substeps=1, flow_solver="integrate"),
+    "cvodes adams, chunk_steps=10": SimulationSettings(chunk_steps=10, flow_solver="integrate"),
+    "exact (flow_solver=auto, default)": SimulationSettings(),
 }
 
 
@@ -89,7 +92,7 @@ def search_rescue_table() -> None:
     loop = search_and_rescue()
     x0 = mission_initial_state(loop, "A")
     rows = []
-    for label in ("cvodes adams (default)", "cvodes bdf", "rk4, 4 steps / grid interval"):
+    for label in ("cvodes adams (default integrator)", "cvodes bdf", "rk4, 4 steps / grid interval"):
         sim = Simulator(loop.hybrid, SETTINGS[label])
         wall, traj = best_time(lambda: sim.run(x0, (0.0, HORIZON)))
         rows.append((label, traj, wall))

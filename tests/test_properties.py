@@ -121,6 +121,7 @@ def sim_settings(draw):
     max_step = draw(st.sampled_from([0.005, 0.01, 0.02, 0.05]))
     return SimulationSettings(
         integrator=draw(st.sampled_from(["cvodes", "rk"])),
+        flow_solver=draw(st.sampled_from(["integrate", "auto"])),   # the drawn systems are affine: auto is exact
         rtol=1e-10, atol=1e-12, max_step=max_step,
         event_tol=draw(st.sampled_from([1e-12, 1e-9, 1e-6])),
         event_location=draw(st.sampled_from(["dense", "reintegrate"])),

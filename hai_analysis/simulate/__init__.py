@@ -5,8 +5,11 @@ The flow is integrated by a CasADi integrator compiled once per system
 spacing ``max_step``; guards and flow margins are screened on blocks of the
 grid by mapped CasADi Functions (only those whose timers have expired), and
 each crossing is located to ``event_tol`` in time before the jump, on the
-dense output by default.  See :func:`simulate`; :func:`simulate_batch`
-advances many missions together.
+dense output by default.  A flow affine in the state and independent of
+time is not integrated but propagated exactly by matrix exponentials
+(``SimulationSettings.flow_solver``, recorded as
+``HybridTrajectory.flow_solver``; docs/simulate.md).  See :func:`simulate`;
+:func:`simulate_batch` advances many missions together.
 """
 
 from ._batch import simulate_batch

@@ -11,7 +11,10 @@ records its chunk up to its first event and locates that event alone
 (:meth:`Simulator._absorb`), so the Python work per mission is a few
 operations per chunk plus the work of its samples, and each member follows
 exactly the arc it would follow alone: the batched Functions evaluate the
-same compiled code on the same inputs.
+same compiled code on the same inputs.  On the exact path
+(``SimulationSettings.flow_solver``, :mod:`._exact`) each member's chunk is
+its propagators applied to its start point, the same call as alone, and
+the screen is batched as above.
 
 Missions are grouped in blocks of at most :data:`BATCH_BLOCK` (split evenly,
 so blocks differ in size by at most one); the mapped Functions are built
@@ -78,15 +81,19 @@ def _chunk_block(sim: Simulator, block: list[tuple[_Mission, float]], threads: i
     """The screened chunks of ``block`` (missions and chunk lengths): one mapped integration, batched screens."""
     c, n_x = sim._c, sim.system.n_x
     n_grid, size = c.grid.size, len(block)
-    chunk_call = _chunk_call(sim, size, threads)
-    chunk_call.args[0][:] = np.concatenate([m.x for m, _ in block])
-    chunk_call.args[2][:] = np.concatenate([np.r_[m.t, h, m.p] for m, h in block])
-    try:
-        chunk_call.evaluate()
-    except RuntimeError:
-        # some member failed: each one alone, with the failure path of the single run
-        return [sim._chunk(m.t, h, m.x, m.p) for m, h in block]
-    xs_all = chunk_call.res[0].reshape(size, n_grid, n_x)
+    if sim._affine is not None:  # exact path: each member's propagators (cached per matrix and length)
+        exact = sim._exact
+        xs_all = np.stack([exact.chunk(h, m.x, m.p) for m, h in block])
+    else:
+        chunk_call = _chunk_call(sim, size, threads)
+        chunk_call.args[0][:] = np.concatenate([m.x for m, _ in block])
+        chunk_call.args[2][:] = np.concatenate([np.r_[m.t, h, m.p] for m, h in block])
+        try:
+            chunk_call.evaluate()
+        except RuntimeError:
+            # some member failed: each one alone, with the failure path of the single run
+            return [sim._chunk(m.t, h, m.x, m.p) for m, h in block]
+        xs_all = chunk_call.res[0].reshape(size, n_grid, n_x)
     grid_all = np.array([m.t + h * c.grid for m, h in block])
     xs_ok = np.where(np.all(np.isfinite(xs_all), axis=2)[:, :, None], xs_all, 0.0)
     psi_all = sim._screener.batch(grid_all, xs_ok, np.array([m.p for m, _ in block]), threads)

@@ -32,7 +32,8 @@ import casadi as ca
 import numpy as np
 
 from .._errors import ModelDefinitionError
-from ._settings import EVENT_LOCATIONS, SimulationSettings
+from ._exact import AffineFlow, affine_flow
+from ._settings import EVENT_LOCATIONS, FLOW_SOLVERS, SimulationSettings
 from ._system import HybridSystem
 from ._timers import TimerGates, group_masks, subset_terms, timer_gates
 
@@ -122,6 +123,11 @@ class CompiledSystem:
     is_sx : bool
         Whether guards, margins and flow were expanded to SX graphs (which
         cannot fail to evaluate); ``False`` for the MX fallback.
+    affine : AffineFlow or None
+        The flow as ``A(p) x + b(p)`` when it is affine in the state and
+        independent of time (the exact path of :mod:`._exact`), else ``None``.
+    affine_reason : str
+        Why the flow does not qualify for the exact path (``""`` when it does).
     """
 
     chunk: ca.Function
@@ -140,23 +146,27 @@ class CompiledSystem:
     gates: TimerGates | None
     is_sx: bool
     _batch_maps: dict = field(default_factory=dict, repr=False, compare=False)
+    affine: AffineFlow | None = field(default=None, repr=False, compare=False)
+    affine_reason: str = ""
 
     @classmethod
     def build(cls, system: HybridSystem, settings: SimulationSettings) -> "CompiledSystem":
         """Compile ``system`` for ``settings`` (SX when the model allows it, else MX)."""
         gates = timer_gates(system)
+        affine, reason = affine_flow(system)
         try:
-            return cls._build(ca.SX, system, settings, gates)
+            compiled = cls._build(ca.SX, system, settings, gates)
         except (RuntimeError, NotImplementedError, TypeError):
             # Functions that cannot be evaluated symbolically in SX (e.g. an
             # MX Function with embedded calls) are wrapped in an MX graph.
             try:
-                return cls._build(ca.MX, system, settings, gates)
+                compiled = cls._build(ca.MX, system, settings, gates)
             except RuntimeError as err:
                 raise ModelDefinitionError(
                     f"could not compile the flow of '{system.name}' into an integrator: {err}. "
                     "Check that flow, guards and flow_margin are pure (t, x, p) CasADi Functions."
                 ) from err
+        return replace(compiled, affine=affine, affine_reason=reason)
 
     @classmethod
     def _build(cls, kind: Any, system: HybridSystem, settings: SimulationSettings,
@@ -245,9 +255,10 @@ class CompiledSystem:
 def compiled_for(system: HybridSystem, settings: SimulationSettings) -> CompiledSystem:
     """The :class:`CompiledSystem` of ``(system, settings)``, compiled on first use.
 
-    Settings that do not change what is compiled (the event locator) share one entry.
+    Settings that do not change what is compiled (the event locator, the flow
+    solver: both paths are compiled) share one entry.
     """
-    settings = replace(settings, event_location=EVENT_LOCATIONS[0])
+    settings = replace(settings, event_location=EVENT_LOCATIONS[0], flow_solver=FLOW_SOLVERS[0])
     key = id(system)
     per_system = _CACHE.get(key)
     if per_system is None:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from .._errors import ParameterError
 
-__all__ = ["SimulationSettings", "INTEGRATORS"]
+__all__ = ["SimulationSettings", "INTEGRATORS", "FLOW_SOLVERS"]
 
 #: Integrator plugins the simulator knows: CasADi's CVODES (variable step,
 #: variable order) and CasADi's fixed-step explicit Runge-Kutta (``"rk"``).
@@ -91,6 +91,17 @@ class SimulationSettings:
         steps of BDF on the non-stiff loops of this toolkit at the same
         tolerance; use ``"bdf"`` for stiff dynamics (fast and slow time
         scales), where Adams is forced into tiny steps.
+    flow_solver : {"auto", "integrate", "exact"}
+        How the flow between grid points is computed.  ``"auto"`` (default):
+        exactly, by matrix exponentials, when the flow is affine in the state
+        and does not depend on time (``x' = A(p) x + b(p)``, see
+        :mod:`hai_analysis.simulate._exact`), by the integrator otherwise;
+        ``"integrate"``: always by the integrator (``integrator``, ``rtol``,
+        ... apply); ``"exact"``: always exactly, and a system that does not
+        qualify raises :class:`~hai_analysis.ParameterError` naming why.  On
+        the exact path the integrator options are not used; grid, screening
+        and event location are unchanged.  The arc records the choice in
+        :attr:`HybridTrajectory.flow_solver` (``"exact"`` or ``"integrated"``).
 
     Examples
     --------
@@ -114,6 +125,7 @@ class SimulationSettings:
     multistep: str = "adams"
     # ---- simulation engine options (engine block; validated by _check_engine_options) ----
     event_location: str = "dense"
+    flow_solver: str = "auto"
     # ---- end of the engine block ----
 
     def __post_init__(self) -> None:
@@ -158,6 +170,9 @@ class SimulationSettings:
 # ---------------------------------------------------------------- engine block
 #: Event locators (see hai_analysis.simulate._events).
 EVENT_LOCATIONS = ("dense", "reintegrate")
+#: Flow solvers (see hai_analysis.simulate._exact): exact where the system qualifies, always the
+#: integrator, always exact.
+FLOW_SOLVERS = ("auto", "integrate", "exact")
 
 
 def _check_engine_options(settings: "SimulationSettings") -> None:
@@ -166,5 +181,9 @@ def _check_engine_options(settings: "SimulationSettings") -> None:
         raise ParameterError(
             f"event_location must be one of {', '.join(repr(e) for e in EVENT_LOCATIONS)}; "
             f"got {settings.event_location!r}"
+        )
+    if settings.flow_solver not in FLOW_SOLVERS:
+        raise ParameterError(
+            f"flow_solver must be one of {', '.join(repr(f) for f in FLOW_SOLVERS)}; got {settings.flow_solver!r}"
         )
 # ------------------------------------------------------------ end engine block

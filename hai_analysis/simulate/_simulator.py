@@ -17,7 +17,10 @@ One step of the main loop (:meth:`Simulator._begin`, ``_chunk``, ``_absorb``):
    If no guard holds there, the state left ``C`` outside ``D``: stop with
    ``LEFT_FLOW_SET``.
 
-Every compiled Function is called through a :class:`._fastcall.FastCall`
+Where the flow is affine in the state and independent of time, steps 2 and
+3 take their states from matrix exponentials instead of the integrator
+(``SimulationSettings.flow_solver``, :mod:`._exact`); everything else is
+the same.  Every compiled Function is called through a :class:`._fastcall.FastCall`
 (zero-copy buffers, one set per thread).  :mod:`._batch` advances many
 missions through the same three steps with batched chunk calls.
 """
@@ -31,6 +34,7 @@ import numpy as np
 
 from .._errors import ParameterError, SimulationError
 from ._compiled import CompiledSystem, compiled_for
+from ._exact import ExactFlow
 from ._events import TIME_ULPS, EventCalls, locate_dense, locate_reintegrate
 from ._fastcall import FastCall, fast_calls
 from ._mission import Arc as _Arc, Mission as _Mission, Stop as _Stop
@@ -59,6 +63,18 @@ class Simulator:
     settings : SimulationSettings, optional
         Numerical settings; default ``SimulationSettings()``.
 
+    Attributes
+    ----------
+    flow_solver : {"exact", "integrated"}
+        How this simulator computes the flow (``settings.flow_solver``
+        resolved for this system); recorded in every arc it returns.
+
+    Raises
+    ------
+    ParameterError
+        With ``flow_solver="exact"`` for a system whose flow is not affine in
+        the state or depends on time (the message says which).
+
     Examples
     --------
     >>> sim = Simulator(ball)                                   # doctest: +SKIP
@@ -79,6 +95,29 @@ class Simulator:
         self._order = tuple(order)
         self._local = threading.local()
         self._dense = self.settings.event_location == "dense"
+        self._affine = self._flow_choice()
+        self.flow_solver = "exact" if self._affine is not None else "integrated"
+
+    def _flow_choice(self):
+        """The affine flow when the exact path is used, else ``None`` (see ``SimulationSettings.flow_solver``)."""
+        how, c = self.settings.flow_solver, self._c
+        if how == "integrate":
+            return None
+        if how == "exact" and c.affine is None:
+            raise ParameterError(
+                f"flow_solver='exact' needs a flow that is affine in the state and independent of time, but the "
+                f"flow of '{self.system.name}' {c.affine_reason}; use flow_solver='auto' (exact where it applies) "
+                "or 'integrate'"
+            )
+        return c.affine
+
+    @property
+    def _exact(self) -> ExactFlow:
+        """The exact flow of this thread (made on first use in each thread; exact path only)."""
+        exact = getattr(self._local, "exact", None)
+        if exact is None:
+            exact = self._local.exact = ExactFlow(self._affine, self._c.grid)
+        return exact
 
     @property
     def _f(self) -> dict[str, FastCall]:
@@ -145,20 +184,27 @@ class Simulator:
     def _point(self, ta: float, tau: float, xa: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """Flow from ``(ta, xa)`` for ``tau``; returns the state and ``psi`` there."""
         f = self._f
-        pt = f["point"]
-        pt.args[0][:] = xa
-        pt.args[2][0], pt.args[2][1], pt.args[2][2:] = ta, tau, p
-        try:
-            pt.evaluate()
-        except RuntimeError as err:
-            raise _Stop(TerminationCause.STEP_FAILURE, _short(err)) from None
-        xf = pt.res[0].copy()
+        if self._affine is not None:
+            xf = self._exact.point(tau, xa, p)
+        else:
+            pt = f["point"]
+            pt.args[0][:] = xa
+            pt.args[2][0], pt.args[2][1], pt.args[2][2:] = ta, tau, p
+            try:
+                pt.evaluate()
+            except RuntimeError as err:
+                raise _Stop(TerminationCause.STEP_FAILURE, _short(err)) from None
+            xf = pt.res[0].copy()
         if not np.isfinite(xf).all():
             return xf, np.nan
         return xf, float(f["sets"](ta + tau, xf, p)[2][0])
 
     def _chunk(self, t: float, h: float, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Stop | None]:
         """Grid times, states (rows) and psi of one chunk; a failure truncates it."""
+        if self._affine is not None:
+            xs = self._exact.chunk(h, x, p)
+            grid_t = t + h * self._c.grid
+            return self._screen(grid_t, xs, lambda xs_ok: self._screener.chunk(grid_t, xs_ok, p))
         ch = self._f["chunk"]
         ch.args[0][:] = x
         ch.args[2][0], ch.args[2][1], ch.args[2][2:] = t, h, p
@@ -363,7 +409,7 @@ class Simulator:
             sample_j=np.array([e[2] for e in log], dtype=int),
             sample_x_before=np.array([e[3] for e in log]).reshape(len(log), n_x),
             sample_x_after=np.array([e[4] for e in log]).reshape(len(log), n_x),
-            termination=cause, message=message, system_name=sys_.name,
+            termination=cause, message=message, system_name=sys_.name, flow_solver=self.flow_solver,
         )  # fmt: skip
 
 

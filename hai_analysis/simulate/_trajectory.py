@@ -21,6 +21,9 @@ __all__ = ["TerminationCause", "HybridTrajectory"]
 
 #: Format version written by :meth:`HybridTrajectory.save`.
 FILE_FORMAT_VERSION = 1
+#: Values of :attr:`HybridTrajectory.flow_solver`: not recorded (a hand-built arc), the exact
+#: discretisation of an affine flow, the integrator.
+FLOW_SOLVERS_RECORDED = ("", "exact", "integrated")
 #: Relative slack when counting periodic samples, so that a horizon of
 #: exactly ``k * period`` (up to rounding) counts ``k`` samples.
 _PERIOD_COUNT_SLACK = 1e-9
@@ -108,6 +111,13 @@ class HybridTrajectory:
         Human-readable account of the end.
     system_name : str
         Name of the simulated system.
+    flow_solver : {"", "exact", "integrated"}
+        How the simulator computed the flow between samples: ``"exact"``
+        (matrix exponentials of an affine, time-invariant flow, see
+        ``SimulationSettings.flow_solver``) or ``"integrated"`` (the
+        integrator); ``""``: not recorded (an arc built by hand).  Saved with
+        the arc; a file written before the field existed loads as
+        ``"integrated"`` (the only solver of that time).
     output_fn : OutputEvaluator, optional
         Evaluates the outputs when ``y`` is ``None``
         (:class:`~hai_analysis.simulate._outputs.OutputEvaluator`: an object
@@ -145,6 +155,7 @@ class HybridTrajectory:
     termination: TerminationCause = TerminationCause.END_OF_HORIZON
     message: str = ""
     system_name: str = ""
+    flow_solver: str = ""
     output_fn: Any = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -169,6 +180,9 @@ class HybridTrajectory:
                 f"inconsistent trajectory arrays: t{self.t.shape}, j{self.j.shape}, x{self.x.shape}, "
                 f"y{self.y.shape} for {n_x} states and {len(self.output_names)} outputs"
             )
+        if self.flow_solver not in FLOW_SOLVERS_RECORDED:
+            known = ", ".join(repr(f) for f in FLOW_SOLVERS_RECORDED)
+            raise ParameterError(f"flow_solver must be one of {known}; got {self.flow_solver!r}")
         if not isinstance(self.termination, TerminationCause):
             object.__setattr__(self, "termination", TerminationCause[str(self.termination)])
         if lazy:
@@ -333,6 +347,7 @@ class HybridTrajectory:
             "termination": self.termination.name,
             "message": self.message,
             "system_name": self.system_name,
+            "flow_solver": self.flow_solver,
         }
         arrays = {name: getattr(self, name) for name in _ARRAY_FIELDS}
         return atomic_write(path, lambda fh: np.savez(fh, metadata=np.array(json.dumps(meta)), **arrays))
@@ -349,6 +364,7 @@ class HybridTrajectory:
                 )
             arrays = {name: np.array(data[name]) for name in _ARRAY_FIELDS}
         meta.pop("format_version")
+        meta.setdefault("flow_solver", "integrated")  # written before the field: the integrator was the only solver
         meta["termination"] = TerminationCause[meta["termination"]]
         return cls(**arrays, **meta)
 

@@ -1,0 +1,268 @@
+"""Issue 9: the exact-discretisation fast path of flows affine in the state and independent of time.
+
+Every tolerance is stated where it is used.  The exact path and CVODES (rtol 1e-12) agree to
+1e-9 in jump times and relative state at the jumps over tens of samples; the exact path is the
+more accurate one (against CVODES at rtol 1e-14 the linear HAI loop's last jump time differs by
+2e-10 exact, 4e-9 for CVODES at its default tolerance), so the tolerance is CVODES's.
+"""
+
+from __future__ import annotations
+
+import json
+
+import casadi as ca
+import numpy as np
+import pytest
+import scipy.linalg
+
+from hai_analysis._errors import ParameterError
+from hai_analysis.library import (LinearHAIConfig, classical_etc_loop, linear_hai_initial_state, linear_hai_loop,
+                                  search_and_rescue, tabuada_initial_state, tabuada_loop)
+from hai_analysis.simulate import (HybridSystem, HybridTrajectory, JumpComponent, SimulationSettings, Simulator,
+                                   TerminationCause, simulate)
+from hai_analysis.simulate._exact import ExactFlow, affine_flow, expm
+
+#: Jump times of the two paths agree to this (s).
+TIME_TOL = 1e-9
+#: States at the jumps agree to this, relative to max(|x|, 1).
+STATE_TOL = 1e-9
+#: A batch member and the same mission alone (same code on the same inputs).
+BATCH_TOL = 1e-9
+#: The exact flow against a closed form, relative (rounding of a matrix exponential).
+CLOSED_FORM_TOL = 1e-13
+
+EXACT, INTEGRATE = SimulationSettings(flow_solver="exact"), SimulationSettings(flow_solver="integrate")
+
+
+def _assert_arcs_agree(exact, integrated):
+    assert exact.flow_solver == "exact" and integrated.flow_solver == "integrated"
+    assert exact.termination is integrated.termination is TerminationCause.END_OF_HORIZON
+    assert exact.n_jumps == integrated.n_jumps
+    np.testing.assert_array_equal(exact.sample_component, integrated.sample_component)
+    assert np.max(np.abs(exact.sample_t - integrated.sample_t)) <= TIME_TOL
+    for a, b in ((exact.sample_x_before, integrated.sample_x_before),
+                 (exact.sample_x_after, integrated.sample_x_after)):
+        assert np.max(np.abs(a - b) / np.maximum(np.abs(b), 1.0)) <= STATE_TOL
+
+
+def _both(system, x0, horizon, params=None):
+    return (simulate(system, x0, horizon, params=params, settings=EXACT),
+            simulate(system, x0, horizon, params=params, settings=INTEGRATE))
+
+
+# ------------------------------------------------------------------ agreement on qualifying systems
+def test_periodic_sampling_tabuada_agrees():
+    loop = tabuada_loop()
+    exact, integrated = _both(loop.hybrid, tabuada_initial_state(loop, "diagonal"), 6.0)
+    assert exact.n_jumps >= 50                    # a sample every tau = 0.1 s
+    _assert_arcs_agree(exact, integrated)
+
+
+def test_state_triggered_tabuada_agrees():
+    loop = tabuada_loop()
+    exact, integrated = _both(loop.hybrid, tabuada_initial_state(loop, "unit_x1"), 6.0, params={"sigma": 0.5})
+    assert exact.n_jumps >= 20
+    assert np.ptp(np.diff(exact.sample_t)) > 0.01   # state-dependent: the intervals differ
+    _assert_arcs_agree(exact, integrated)
+
+
+def test_the_exact_path_is_the_accurate_one():
+    """Over 10 s (36 samples) CVODES at rtol 1e-12 drifts to 3e-9 in the jump times; at rtol 1e-14 it is
+    within 1e-10 of the exact path (measured 3e-11)."""
+    loop = tabuada_loop()
+    x0, params = tabuada_initial_state(loop, "unit_x1"), {"sigma": 0.5}
+    exact = simulate(loop.hybrid, x0, 10.0, params=params, settings=EXACT)
+    tight = simulate(loop.hybrid, x0, 10.0, params=params,
+                     settings=SimulationSettings(flow_solver="integrate", rtol=1e-14, atol=1e-16))
+    assert exact.n_jumps == tight.n_jumps >= 30
+    assert np.max(np.abs(exact.sample_t - tight.sample_t)) <= 1e-10
+
+
+@pytest.mark.parametrize("order", [(0, 1), (1, 0)])
+def test_two_samplers_with_relative_triggers_agree_in_both_jump_orders(order):
+    loop = linear_hai_loop()
+    system = loop.hybrid.with_jump_order(order)
+    exact, integrated = _both(system, linear_hai_initial_state(loop, "cold_start"), 15.0)
+    assert exact.n_jumps >= 30 and set(exact.sample_component) == {0, 1}
+    _assert_arcs_agree(exact, integrated)
+
+
+@pytest.mark.parametrize("order", [(0, 1), (1, 0)])
+def test_simultaneous_periodic_samplers_jump_in_the_given_order(order):
+    loop = linear_hai_loop(LinearHAIConfig(trigger="periodic"))
+    system = loop.hybrid.with_jump_order(order)
+    params = {"h_status": 0.25, "h_intervention": 0.25}
+    exact, integrated = _both(system, linear_hai_initial_state(loop, "overtrust"), 6.0, params=params)
+    assert exact.n_jumps >= 40
+    # both samplers due at once: two jumps at the same t, in jump_order
+    np.testing.assert_array_equal(exact.sample_component[:2], order)
+    assert exact.sample_t[0] == exact.sample_t[1]
+    _assert_arcs_agree(exact, integrated)
+
+
+def test_a_batch_on_the_exact_path_gives_each_member_its_own_arc():
+    """The validation of linear certificates: classical loop, periodic and random periods."""
+    system = classical_etc_loop([[0, 1], [-2, 3]], [[0], [1]], [[1, -4]], tau=0.05)
+    sim = Simulator(system, SimulationSettings(max_step=0.05 / 20))
+    assert sim.flow_solver == "exact"               # "auto" on a qualifying system
+    rng = np.random.default_rng(3)
+    x0s = [np.r_[x, x, 0.0] for x in rng.normal(size=(6, 2))]
+    params = [{"tau": 0.05 * rng.uniform(0.25, 1.0), "sigma": 0.0} for _ in x0s]
+    batch = sim.run_batch(x0s, 2.0, params=params)
+    for x0, p, member in zip(x0s, params, batch):
+        alone = sim.run(x0, 2.0, params=p)
+        assert member.flow_solver == alone.flow_solver == "exact"
+        assert member.termination is alone.termination
+        np.testing.assert_array_equal(member.sample_component, alone.sample_component)
+        assert member.n_jumps >= 40
+        assert np.max(np.abs(member.sample_t - alone.sample_t)) <= BATCH_TOL
+        assert member.x.shape == alone.x.shape and np.max(np.abs(member.x - alone.x)) <= BATCH_TOL
+
+
+# ------------------------------------------------------------------ the paper's example
+@pytest.fixture(scope="module")
+def paper_system():
+    return search_and_rescue().hybrid
+
+
+def test_the_paper_example_does_not_qualify(paper_system):
+    affine, reason = affine_flow(paper_system)
+    assert affine is None and "depends on time" in reason   # the moving centre
+    with pytest.raises(ParameterError, match="flow_solver='exact'.*depends on time t.*flow_solver='auto'"):
+        Simulator(paper_system, EXACT)
+
+
+def test_auto_integrates_the_paper_example(paper_system):
+    sim = Simulator(paper_system)
+    assert sim.settings.flow_solver == "auto" and sim.flow_solver == "integrated"
+    from hai_analysis.library import mission_initial_state
+
+    x0 = mission_initial_state(search_and_rescue(), "A")
+    assert sim.run(x0, 0.3).flow_solver == "integrated"
+
+
+# ------------------------------------------------------------------ qualification
+_T, _X, _P = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", 1)
+
+
+def _system(rate, kind=ca.SX) -> HybridSystem:
+    if kind is ca.MX:
+        t, x, p = ca.MX.sym("t"), ca.MX.sym("x", 2), ca.MX.sym("p", 1)
+        fun = ca.Function("f", [t, x, p], [rate(t, x, p)])
+    else:
+        fun = ca.Function("f", [_T, _X, _P], [rate(_T, _X, _P)])
+    return HybridSystem("probe", ("q", "v"), fun, param_names=("k",), param_values=np.array([2.0]))
+
+
+@pytest.mark.parametrize("name, rate", [
+    ("oscillator", lambda t, x, p: ca.vertcat(x[1], -x[0] - 0.1 * x[1])),
+    ("constant forcing", lambda t, x, p: ca.vertcat(x[1] + 3.0, -x[0])),
+    ("timer", lambda t, x, p: ca.vertcat(1, 0)),
+    ("parameter-dependent A(p), b(p)", lambda t, x, p: ca.vertcat(p[0] * x[1], -p[0] ** 2 * x[0] + ca.sin(p[0]))),
+    ("if_else on a parameter", lambda t, x, p: ca.vertcat(ca.if_else(p[0] > 0, x[1], 2 * x[1]), -x[0])),
+    ("MX without calls", None),
+])
+def test_affine_time_invariant_flows_qualify(name, rate):
+    system = _system(lambda t, x, p: ca.vertcat(x[1], -p[0] * x[0]), ca.MX) if rate is None else _system(rate)
+    affine, reason = affine_flow(system)
+    assert affine is not None and reason == "", name
+
+
+@pytest.mark.parametrize("rate, why", [
+    (lambda t, x, p: ca.vertcat(x[1], x[0] ** 2), "rate of v is nonlinear"),
+    (lambda t, x, p: ca.vertcat(x[1], ca.sin(x[0])), "rate of v is nonlinear"),
+    (lambda t, x, p: ca.vertcat(x[1], -x[0] + ca.sin(t)), "depends on time"),
+    (lambda t, x, p: ca.vertcat(t * x[1], -x[0]), "depends on time"),
+    (lambda t, x, p: ca.vertcat(ca.fabs(x[1]), -x[0]), "rate of q is nonlinear"),
+    (lambda t, x, p: ca.vertcat(ca.floor(x[1]), -x[0]), "piecewise-constant operation 'floor'"),
+    (lambda t, x, p: ca.vertcat(ca.if_else(x[0] > 0, 1, -1), 0), "piecewise-constant operation"),
+    (lambda t, x, p: ca.vertcat(ca.sign(x[0]), 0), "piecewise-constant operation 'sign'"),
+    (lambda t, x, p: ca.vertcat(ca.if_else(t > 1, 1, 0), 0), "piecewise-constant operation"),
+])
+def test_other_flows_do_not_qualify_and_say_why(rate, why):
+    affine, reason = affine_flow(_system(rate))
+    assert affine is None and why in reason
+    with pytest.raises(ParameterError, match="flow of 'probe'"):
+        Simulator(_system(rate), EXACT)
+
+
+def test_the_affine_matrix_is_the_flow():
+    """M(p) = [[A, b], [0, 0]] for x' = [k v + 1, -k^2 q]: entries exact (no tolerance)."""
+    affine, _ = affine_flow(_system(lambda t, x, p: ca.vertcat(p[0] * x[1] + 1, -p[0] ** 2 * x[0])))
+    np.testing.assert_array_equal(affine.augmented(np.array([3.0])), [[0, 3, 1], [-9, 0, 0], [0, 0, 0]])
+
+
+# ------------------------------------------------------------------ numerics of the exact flow
+def test_expm_matches_scipy():
+    """Within 1e-12 relative to the largest entry, on stacks, defective (nilpotent) and large-norm matrices."""
+    rng = np.random.default_rng(0)
+    mats = [rng.normal(size=(n, n)) * s for n in (2, 6, 13) for s in (1e-3, 0.5, 5.0)]
+    mats.append(np.triu(rng.normal(size=(6, 6)), 1))
+    for m in mats:
+        ref = scipy.linalg.expm(m)
+        assert np.max(np.abs(expm(m) - ref)) <= 1e-12 * np.max(np.abs(ref))
+    stack = np.stack([mats[1] * k for k in range(1, 4)])
+    np.testing.assert_allclose(expm(stack), [expm(m) for m in stack], rtol=0, atol=1e-15)
+
+
+def test_chunk_and_point_are_the_closed_form():
+    """Harmonic oscillator with a constant force: x(t) in closed form, to CLOSED_FORM_TOL relative."""
+    system = _system(lambda t, x, p: ca.vertcat(x[1], -p[0] ** 2 * x[0] + 1.0))
+    affine, _ = affine_flow(system)
+    grid = np.arange(1, 101) / 100
+    flow = ExactFlow(affine, grid)
+    w, x0, h = 2.0, np.array([0.3, -0.7]), 3.7
+    t = h * grid
+    q = (x0[0] - 1 / w ** 2) * np.cos(w * t) + x0[1] / w * np.sin(w * t) + 1 / w ** 2
+    v = -(x0[0] - 1 / w ** 2) * w * np.sin(w * t) + x0[1] * np.cos(w * t)
+    xs = flow.chunk(h, x0, np.array([w]))
+    assert np.max(np.abs(xs - np.c_[q, v])) <= CLOSED_FORM_TOL * np.max(np.abs(xs))
+    assert np.max(np.abs(flow.point(t[41], x0, np.array([w])) - [q[41], v[41]])) <= CLOSED_FORM_TOL
+    back = flow.point(-h, xs[-1], np.array([w]))     # backwards in time
+    assert np.max(np.abs(back - x0)) <= CLOSED_FORM_TOL * 10
+
+
+def test_an_overflowing_exact_flow_ends_non_finite():
+    """x' = 800 x from 1: e^800 overflows double within the 1 s span."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 1), ca.SX.sym("p", 0)
+    system = HybridSystem("blowup", ("x",), ca.Function("f", [t, x, p], [800 * x]))
+    traj = simulate(system, [1.0], 1.0, settings=EXACT)
+    assert traj.flow_solver == "exact" and traj.termination is TerminationCause.NON_FINITE_STATE
+
+
+# ------------------------------------------------------------------ settings and metadata
+def test_integrate_forces_the_integrator_on_a_qualifying_system():
+    loop = tabuada_loop()
+    assert Simulator(loop.hybrid, INTEGRATE).flow_solver == "integrated"
+    assert Simulator(loop.hybrid).flow_solver == "exact"
+
+
+def test_unknown_flow_solver_is_refused():
+    with pytest.raises(ParameterError, match="flow_solver must be one of 'auto', 'integrate', 'exact'"):
+        SimulationSettings(flow_solver="expm")
+
+
+def test_flow_solver_is_saved_and_old_files_load_as_integrated(tmp_path):
+    loop = tabuada_loop()
+    traj = simulate(loop.hybrid, tabuada_initial_state(loop, "unit_x2"), 0.35)
+    path = traj.save(tmp_path / "arc.npz")
+    loaded = HybridTrajectory.load(path)
+    assert loaded.flow_solver == "exact"
+    np.testing.assert_array_equal(loaded.x, traj.x)               # bit for bit
+    with np.load(path) as data:                      # a file written before the field existed
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays.pop("metadata")))
+    meta.pop("flow_solver")
+    np.savez(tmp_path / "old.npz", metadata=np.array(json.dumps(meta)), **arrays)
+    assert HybridTrajectory.load(tmp_path / "old.npz").flow_solver == "integrated"
+    with pytest.raises(ParameterError, match="flow_solver must be one of"):
+        HybridTrajectory(t=[0.0], j=[0], x=[[0.0]], y=[], state_names=("x",), flow_solver="magic")
+
+
+def test_an_embedded_call_does_not_qualify():
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 1), ca.SX.sym("p", 0)
+    inner = ca.Function("inner", [x], [2 * x], {"never_inline": True})
+    system = HybridSystem("called", ("x",), ca.Function("f", [t, x, p], [inner(x)]))
+    affine, reason = affine_flow(system)
+    assert affine is None and "embeds Function calls" in reason
+    assert simulate(system, [1.0], 0.5).flow_solver == "integrated"
