@@ -91,11 +91,15 @@ def freeze(
     >>> freeze("sq", [x], ["x"], [x**2], ["y"])(3.0)
     DM(9)
     """
-    fun = ca.Function(name, list(inputs), list(outputs), list(input_names), list(output_names), {"allow_free": True})
-    if fun.has_free():
+    args = (name, list(inputs), list(outputs), list(input_names), list(output_names))
+    try:
+        return ca.Function(*args)           # one build when the expression is closed (the normal case)
+    except RuntimeError as err:             # CasADi refuses free symbols; build again only to name them
+        fun = ca.Function(*args, {"allow_free": True})
+        if not fun.has_free():
+            raise
         stray = ", ".join(str(s) for s in fun.free_sx())
         raise ModelDefinitionError(
             f"'{name}' uses symbols that are not among its inputs ({', '.join(input_names)}): {stray}. "
             "Write the expression with the block's own signal symbols, or declare the symbol as a parameter."
-        )
-    return ca.Function(name, list(inputs), list(outputs), list(input_names), list(output_names))
+        ) from err
