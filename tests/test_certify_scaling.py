@@ -23,6 +23,7 @@ Every assertion states its tolerance.  No timing assertions.
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -121,6 +122,25 @@ def test_hinf_agrees_with_frequency_sweep(loop):
     # the sweep is a realised value (a lower bound); hinf_norm returns the upper end of its bracket
     assert s <= h * (1 + 1e-12)
     assert (h - s) / s < HINF_REL
+
+
+#: A 26-state, 1-input LQR loop of the completeness corpus (``r086-n26m1``, benchmarks/completeness_corpus.py,
+#: seed 20260808) with ``||A + BKC|| = 2.7e6`` and a sharp peak of ``sigma_max`` near 22 rad/s.  Its realised
+#: ``sigma_max`` once exceeded a bracket whose axis test had missed an ill-conditioned candidate, and
+#: ``hinf_norm`` raised "bracket reopened"; it now brackets again from that realised lower bound.
+REOPENED = Path(__file__).with_name("data") / "hinf_reopened_26.loop.json"
+
+
+def test_hinf_rebrackets_when_a_realised_value_exceeds_the_bracket():
+    d = json.loads(REOPENED.read_text())
+    loop = LinearLoop(d["A"], d["B"], d["K"], d["C"], name=d["name"])
+    acl, be, ch, _ = emulation_data(loop)
+    h = hinf_norm(acl, be, ch)
+    s = sweep_hinf(acl, be, ch)
+    assert s <= h * (1 + 1e-12)
+    # the peak is sharp: Brent in log w stops 2e-8 below the bisection's realised lower end (which is itself
+    # a sigma_max value, within 1e-10 of h), so the agreement is stated at 1e-7 here
+    assert (h - s) / s < 1e-7
 
 
 def test_hinf_of_the_issue_example_and_its_invariances():

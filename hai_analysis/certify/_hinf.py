@@ -18,7 +18,9 @@ imaginary axis.  The test is decided in two steps:
    ``g`` is above the norm.
 
 The lower end is always a realised value ``sigma_max(G(j w))`` and the upper bracket starts at
-``HINF_BRACKET_FACTOR`` times a frequency-sweep estimate, so nothing can overflow; a bracket that still
+``HINF_BRACKET_FACTOR`` times a frequency-sweep estimate, so nothing can overflow.  A realised value above
+an upper end whose axis test found no crossing (a missed, ill-conditioned candidate: a 26-state loop of the
+completeness corpus) brackets again from that value, at most ``HINF_MAX_REOPENINGS`` times; a bracket that still
 fails after ``HINF_MAX_DOUBLINGS`` doublings, or a bisection that does not converge, raises
 :class:`~hai_analysis.certify._status.NumericalError`.
 """
@@ -48,6 +50,8 @@ HINF_SWEEP_POINTS = 200
 HINF_BRACKET_FACTOR = 2.0
 #: The upper bracket is doubled at most this many times.
 HINF_MAX_DOUBLINGS = 60
+#: A realised value above a crossing-free bracket (a missed candidate) re-brackets at most this many times.
+HINF_MAX_REOPENINGS = 5
 #: Hard cap on bisection iterations (the interval halves at least every iteration: ~35 are needed).
 HINF_MAX_ITER = 200
 
@@ -199,6 +203,18 @@ def hinf_norm(A, B, C, D=None) -> float:
         raise NumericalError(f"hinf_norm: linear algebra failed ({exc})") from None
 
 
+def _upper_bracket(ham: _Hamiltonian, lo: float, hi: float) -> tuple[float, float]:
+    """``(lo, hi)`` with ``hi`` free of confirmed crossings, doubling ``hi`` from a realised lower bound."""
+    for _ in range(HINF_MAX_DOUBLINGS):
+        found = ham.crossing(hi)
+        if found < hi:
+            return lo, hi
+        lo = found
+        hi = 2.0 * lo
+    raise NumericalError(f"hinf_norm: no upper bracket after {HINF_MAX_DOUBLINGS} doublings of the "
+                         f"sweep estimate (normalised gamma {hi:.3e})")
+
+
 def _hinf(A, B, C, D) -> float:
     t, a, b, c, An, Bn, Cn = normalised_realisation(A, B, C)
     if not np.all(np.isfinite(D)):
@@ -219,16 +235,8 @@ def _hinf(A, B, C, D) -> float:
     lo = max(sig_d, float(np.max(sigma_max(An, Bn, Cn, Dn, freqs))))
     if lo == 0.0:
         return 0.0
-    hi = HINF_BRACKET_FACTOR * lo
-    for _ in range(HINF_MAX_DOUBLINGS):
-        found = ham.crossing(hi)
-        if found < hi:
-            break
-        lo = found
-        hi = 2.0 * lo
-    else:
-        raise NumericalError(f"hinf_norm: no upper bracket after {HINF_MAX_DOUBLINGS} doublings of the "
-                             f"sweep estimate (normalised gamma {hi:.3e})")
+    lo, hi = _upper_bracket(ham, lo, HINF_BRACKET_FACTOR * lo)
+    reopened = 0
     for _ in range(HINF_MAX_ITER):
         if hi - lo <= HINF_REL_TOL * hi:
             break
@@ -236,10 +244,14 @@ def _hinf(A, B, C, D) -> float:
         found = ham.crossing(mid)
         if found >= mid:
             lo = found
-            if lo >= hi:          # the confirmation exceeded a bracket thought crossing-free: widen and retest
-                hi = lo * (1.0 + 4.0 * HINF_REL_TOL)
-                if ham.crossing(hi) >= hi:
-                    raise NumericalError("hinf_norm: inconsistent imaginary-axis tests (bracket reopened)")
+            if lo >= hi:
+                # a realised sigma_max above a bracket whose axis test found no crossing: that test missed a
+                # candidate (an ill-conditioned eigenvalue); lo is still a true lower bound, so bracket again
+                reopened += 1
+                if reopened > HINF_MAX_REOPENINGS:
+                    raise NumericalError(f"hinf_norm: inconsistent imaginary-axis tests (bracket reopened "
+                                         f"{reopened} times)")
+                lo, hi = _upper_bracket(ham, lo, lo * (1.0 + 4.0 * HINF_REL_TOL))
         else:
             hi = mid
     else:
