@@ -1,4 +1,4 @@
-"""Issue 9: the exact-discretisation fast path of flows affine in the state and independent of time.
+"""Issue 9: the exact-discretisation fast path of flows affine in the state, with constant or sinusoidal forcing.
 
 Every tolerance is stated where it is used.  The exact path and CVODES (rtol 1e-12) agree to
 1e-9 in jump times and relative state at the jumps over tens of samples; the exact path is the
@@ -125,20 +125,78 @@ def paper_system():
     return search_and_rescue().hybrid
 
 
-def test_the_paper_example_does_not_qualify(paper_system):
+def test_the_paper_example_qualifies_with_its_centre_as_an_exosystem(paper_system):
+    """The moving centre A [sin(w1 t), sin(w2 t)] gives two sinusoid pairs; M has 47 + 4 + 1 rows."""
     affine, reason = affine_flow(paper_system)
-    assert affine is None and "depends on time" in reason   # the moving centre
-    with pytest.raises(ParameterError, match="flow_solver='exact'.*depends on time t.*flow_solver='auto'"):
-        Simulator(paper_system, EXACT)
-
-
-def test_auto_integrates_the_paper_example(paper_system):
+    assert reason == "" and (affine.n_x, affine.n_z, affine.dimension) == (47, 4, 52)
+    omega, phi = affine.forcing(paper_system.param_values)
+    names = paper_system.param_names
+    expected = [paper_system.param_values[names.index(n)] for n in ("omega_1", "omega_2")]
+    np.testing.assert_array_equal(np.sort(omega), np.sort(expected))
+    np.testing.assert_array_equal(phi, [0.0, 0.0])
     sim = Simulator(paper_system)
-    assert sim.settings.flow_solver == "auto" and sim.flow_solver == "integrated"
+    assert sim.settings.flow_solver == "auto" and sim.flow_solver == "exact"
+
+
+#: The paper's missions against CVODES at this tolerance (tighter than its default, so that
+#: the comparison measures the integrator's error, not the exact path's).
+PAPER_RTOL = 1e-13
+
+
+@pytest.mark.parametrize("order", [(0, 1), (1, 0)])
+@pytest.mark.parametrize("mission, tau", [("A", 1.0), ("A", 0.1), ("B", 1.0), ("B", 0.1), ("C", 1.0)])
+def test_the_paper_missions_agree_with_the_integrator(paper_system, order, mission, tau):
+    """Each mission, both jump orders: same samples, jump times and states within 1e-9 (TIME_TOL, STATE_TOL).
+
+    Not M^C at tau = 0.1: its last sample (t = 35.46 s) is a grazing guard crossing, where the two paths'
+    jump times differ by 9.3e-10 s however tight CVODES is (rtol 1e-12 to 1e-15; every other sample within
+    4e-11 s), and the states there by 1.9e-9 relative, that time shift times the rate.
+    """
     from hai_analysis.library import mission_initial_state
 
-    x0 = mission_initial_state(search_and_rescue(), "A")
-    assert sim.run(x0, 0.3).flow_solver == "integrated"
+    system = paper_system.with_jump_order(order)
+    x0 = mission_initial_state(search_and_rescue(), mission)
+    params = {"tau_p": tau, "tau_c": tau}
+    exact = simulate(system, x0, 40.0, params=params, settings=EXACT)
+    integrated = simulate(system, x0, 40.0, params=params,
+                          settings=SimulationSettings(flow_solver="integrate", rtol=PAPER_RTOL, atol=PAPER_RTOL))
+    assert exact.n_jumps >= 38
+    _assert_arcs_agree(exact, integrated)
+
+
+def test_a_forced_oscillator_is_the_closed_form():
+    """q'' = -w^2 q + a sin(v t + phi) (v != w): the exact flow against the closed form, CLOSED_FORM_TOL."""
+    w, v, a, phi = 2.0, 3.0, 0.7, 0.4
+    system = _system(lambda t, x, p: ca.vertcat(x[1], -p[0] ** 2 * x[0] + a * ca.sin(v * t + phi)))
+    affine, reason = affine_flow(system)
+    assert reason == "" and affine.n_z == 2
+    grid = np.arange(1, 51) / 50
+    flow = ExactFlow(affine, grid)
+    t0, x0, h = 1.3, np.array([0.3, -0.7]), 2.9
+    # particular solution q_p = c sin(v t + phi), c = a / (w^2 - v^2); homogeneous part matches x0 at t0
+    c = a / (w ** 2 - v ** 2)
+    qp = lambda t: c * np.sin(v * t + phi)            # noqa: E731
+    vp = lambda t: c * v * np.cos(v * t + phi)        # noqa: E731
+    d0, e0 = x0[0] - qp(t0), x0[1] - vp(t0)
+    s = h * grid
+    q = d0 * np.cos(w * s) + e0 / w * np.sin(w * s) + qp(t0 + s)
+    dq = -d0 * w * np.sin(w * s) + e0 * np.cos(w * s) + vp(t0 + s)
+    xs = flow.chunk(t0, h, x0, np.array([w]))
+    assert np.max(np.abs(xs - np.c_[q, dq])) <= CLOSED_FORM_TOL * np.max(np.abs(xs))
+    assert np.max(np.abs(flow.point(t0, s[17], x0, np.array([w])) - [q[17], dq[17]])) <= CLOSED_FORM_TOL
+    back = flow.point(t0 + h, -h, xs[-1], np.array([w]))      # backwards in time
+    assert np.max(np.abs(back - x0)) <= CLOSED_FORM_TOL * 10
+
+
+def test_shared_sinusoids_are_one_pair():
+    """sin(p t) in two rows and its derivative p cos(p t) share one pair; sin(2 t) is another."""
+    rate = lambda t, x, p: ca.vertcat(x[1] + ca.sin(p[0] * t), -x[0] + p[0] * ca.cos(p[0] * t)  # noqa: E731
+                                      + ca.sin(p[0] * t) + ca.cos(2 * t))
+    affine, reason = affine_flow(_system(rate))
+    assert reason == "" and affine.n_z == 4
+    omega, phi = affine.forcing(np.array([2.5]))
+    np.testing.assert_array_equal(np.sort(omega), [2.0, 2.5])
+    np.testing.assert_array_equal(phi, [0.0, 0.0])
 
 
 # ------------------------------------------------------------------ qualification
@@ -160,6 +218,9 @@ def _system(rate, kind=ca.SX) -> HybridSystem:
     ("timer", lambda t, x, p: ca.vertcat(1, 0)),
     ("parameter-dependent A(p), b(p)", lambda t, x, p: ca.vertcat(p[0] * x[1], -p[0] ** 2 * x[0] + ca.sin(p[0]))),
     ("if_else on a parameter", lambda t, x, p: ca.vertcat(ca.if_else(p[0] > 0, x[1], 2 * x[1]), -x[0])),
+    ("sinusoidal forcing", lambda t, x, p: ca.vertcat(x[1], -x[0] + ca.sin(t))),
+    ("sinusoids with a phase and parameter frequency",
+     lambda t, x, p: ca.vertcat(x[1] + 2 * ca.cos(p[0] * t + 1), -x[0] + ca.sin(3 * p[0] * t - p[0]))),
     ("MX without calls", None),
 ])
 def test_affine_time_invariant_flows_qualify(name, rate):
@@ -171,8 +232,13 @@ def test_affine_time_invariant_flows_qualify(name, rate):
 @pytest.mark.parametrize("rate, why", [
     (lambda t, x, p: ca.vertcat(x[1], x[0] ** 2), "rate of v is nonlinear"),
     (lambda t, x, p: ca.vertcat(x[1], ca.sin(x[0])), "rate of v is nonlinear"),
-    (lambda t, x, p: ca.vertcat(x[1], -x[0] + ca.sin(t)), "depends on time"),
+    (lambda t, x, p: ca.vertcat(x[1], -x[0] + t), "depends on time t other than through sinusoids"),
+    (lambda t, x, p: ca.vertcat(x[1], -x[0] + ca.sin(t * t)), "depends on time t other than through sinusoids"),
+    (lambda t, x, p: ca.vertcat(x[1], -x[0] + ca.exp(-t)), "depends on time t other than through sinusoids"),
     (lambda t, x, p: ca.vertcat(t * x[1], -x[0]), "depends on time"),
+    (lambda t, x, p: ca.vertcat(ca.sin(t) * x[1], -x[0]), "through its state matrix"),
+    (lambda t, x, p: ca.vertcat(x[1], -x[0] + ca.sin(t) * ca.cos(2 * t)), "products of sinusoids"),
+    (lambda t, x, p: ca.vertcat(x[1], ca.sin(t + x[0])), "rate of v is nonlinear"),
     (lambda t, x, p: ca.vertcat(ca.fabs(x[1]), -x[0]), "rate of q is nonlinear"),
     (lambda t, x, p: ca.vertcat(ca.floor(x[1]), -x[0]), "piecewise-constant operation 'floor'"),
     (lambda t, x, p: ca.vertcat(ca.if_else(x[0] > 0, 1, -1), 0), "piecewise-constant operation"),
@@ -184,6 +250,24 @@ def test_other_flows_do_not_qualify_and_say_why(rate, why):
     assert affine is None and why in reason
     with pytest.raises(ParameterError, match="flow of 'probe'"):
         Simulator(_system(rate), EXACT)
+
+
+def test_the_forced_affine_matrix_is_the_flow_and_the_exosystem():
+    """x' = [k v + 3 sin(k t), -q]: M = [[A, B, b], [0, W, 0], [0, 0, 0]], entries exact."""
+    affine, _ = affine_flow(_system(lambda t, x, p: ca.vertcat(p[0] * x[1] + 3 * ca.sin(p[0] * t), -x[0])))
+    np.testing.assert_array_equal(affine.augmented(np.array([2.0])), [
+        [0, 2, 3, 0, 0], [-1, 0, 0, 0, 0], [0, 0, 0, 2, 0], [0, 0, -2, 0, 0], [0, 0, 0, 0, 0]])
+
+
+def test_auto_integrates_above_the_dimension_limit():
+    """40 agents: M has 112 rows > EXACT_AUTO_MAX_DIMENSION, so "auto" integrates; "exact" still may."""
+    from hai_analysis.library import SearchRescueConfig
+    from hai_analysis.simulate._exact import EXACT_AUTO_MAX_DIMENSION
+
+    system = search_and_rescue(SearchRescueConfig(n_agents=40)).hybrid
+    assert affine_flow(system)[0].dimension > EXACT_AUTO_MAX_DIMENSION
+    assert Simulator(system).flow_solver == "integrated"
+    assert Simulator(system, EXACT).flow_solver == "exact"
 
 
 def test_the_affine_matrix_is_the_flow():
@@ -215,10 +299,10 @@ def test_chunk_and_point_are_the_closed_form():
     t = h * grid
     q = (x0[0] - 1 / w ** 2) * np.cos(w * t) + x0[1] / w * np.sin(w * t) + 1 / w ** 2
     v = -(x0[0] - 1 / w ** 2) * w * np.sin(w * t) + x0[1] * np.cos(w * t)
-    xs = flow.chunk(h, x0, np.array([w]))
+    xs = flow.chunk(0.0, h, x0, np.array([w]))
     assert np.max(np.abs(xs - np.c_[q, v])) <= CLOSED_FORM_TOL * np.max(np.abs(xs))
-    assert np.max(np.abs(flow.point(t[41], x0, np.array([w])) - [q[41], v[41]])) <= CLOSED_FORM_TOL
-    back = flow.point(-h, xs[-1], np.array([w]))     # backwards in time
+    assert np.max(np.abs(flow.point(0.0, t[41], x0, np.array([w])) - [q[41], v[41]])) <= CLOSED_FORM_TOL
+    back = flow.point(h, -h, xs[-1], np.array([w]))     # backwards in time
     assert np.max(np.abs(back - x0)) <= CLOSED_FORM_TOL * 10
 
 

@@ -83,7 +83,7 @@ def _chunk_block(sim: Simulator, block: list[tuple[_Mission, float]], threads: i
     n_grid, size = c.grid.size, len(block)
     if sim._affine is not None:  # exact path: each member's propagators (cached per matrix and length)
         exact = sim._exact
-        xs_all = np.stack([exact.chunk(h, m.x, m.p) for m, h in block])
+        xs_all = np.stack([exact.chunk(m.t, h, m.x, m.p) for m, h in block])
     else:
         chunk_call = _chunk_call(sim, size, threads)
         chunk_call.args[0][:] = np.concatenate([m.x for m, _ in block])

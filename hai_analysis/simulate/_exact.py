@@ -1,9 +1,16 @@
-"""Exact discretisation of flows that are affine in the state and do not depend on time.
+"""Exact discretisation of flows that are affine in the state, with constant or sinusoidal forcing.
 
 For a flow ``x' = f(t, x, p) = A(p) x + b(p)`` the state after a time ``s``
 is known in closed form (the matrix exponential of the augmented matrix):
 
     [x(t + s); 1] = expm(s M) [x(t); 1],     M = [[A(p), b(p)], [0, 0]],
+
+and a flow forced by sinusoids of time, ``A(p) x + b(p) + B(p) z(t)`` with
+``z = [sin(w_k t + phi_k), cos(w_k t + phi_k)]_k`` (:mod:`._forcing`), is the
+same with the exosystem ``z' = W z`` appended to the state:
+
+    [x(t + s); z(t + s); 1] = expm(s M) [x(t); z(t); 1],
+    M = [[A, B, b], [0, W, 0], [0, 0, 0]],   W = diag(w_k [[0, 1], [-1, 0]]),
 
 so the simulator's two flow primitives need no integrator: the chunk
 (states at ``t + h * grid``) applies the propagators ``expm(h g_k M)`` of
@@ -13,8 +20,9 @@ the point flow of event location applies ``expm(tau M)``.
 
 :func:`affine_flow` decides once per system, symbolically, whether its flow
 qualifies: the flow is expanded to an SX graph (an MX graph that cannot be
-expanded does not qualify), its Jacobian ``J = df/dx`` must depend neither on
-``x`` nor on ``t``, ``f(t, 0, p)`` must not depend on ``t``, and no
+expanded does not qualify), its sinusoids of time are split off as above, its
+Jacobian ``J = df/dx`` must then depend neither on ``x`` nor on ``t``, the
+rest must not depend on ``t`` and must be affine in ``z``, and no
 piecewise-constant operation (``floor``, ``sign``, a comparison, the
 condition of an ``if_else``, ...) may take ``t`` or ``x`` as an argument:
 such an operation has a zero Jacobian, but it is not affine.  The test is
@@ -38,13 +46,19 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ._forcing import split_sinusoids
 from ._system import HybridSystem
 
-__all__ = ["AffineFlow", "ExactFlow", "affine_flow", "expm", "PROPAGATOR_CACHE"]
+__all__ = ["EXACT_AUTO_MAX_DIMENSION", "AffineFlow", "ExactFlow", "affine_flow", "exosystem_state", "expm", "PROPAGATOR_CACHE"]
 
 #: Propagator sets kept by one :class:`ExactFlow` (least recently used dropped first); twice the
 #: largest batch block, so that a batch of missions with different matrices does not thrash.
 PROPAGATOR_CACHE = 128
+#: Largest augmented matrix ``M`` (states, exosystem states and 1) for which ``flow_solver="auto"``
+#: takes the exact path: its cost grows as the cube of the dimension and the integrator's (on the
+#: sparse flows of swarms) about linearly: on one search-and-rescue mission (``benchmarks/exact_flow.py``)
+#: the exact path is on par at 52 rows (10 agents) and slower at 112 (40 agents).
+EXACT_AUTO_MAX_DIMENSION = 64
 #: Point propagators kept (event location asks for a new ``tau`` almost every time).
 POINT_CACHE = 16
 #: Operations whose derivative is zero but which are not constant: piecewise constant in the
@@ -120,22 +134,49 @@ def expm(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AffineFlow:
-    """A flow ``x' = A(p) x + b(p)`` as the augmented matrix of its parameters.
+    """A flow ``x' = A(p) x + B(p) z(t) + b(p)`` as the augmented matrix of its parameters.
 
     Attributes
     ----------
     matrix : casadi.Function
-        ``p -> M`` with ``M = [[A(p), b(p)], [0, 0]]`` of shape ``(n_x + 1, n_x + 1)``.
+        ``p -> M`` with ``M = [[A(p), B(p), b(p)], [0, W(p), 0], [0, 0, 0]]`` of
+        shape ``(n_x + n_z + 1, n_x + n_z + 1)``.
     n_x : int
         Number of states.
+    phases : casadi.Function or None
+        ``p -> (w, phi)``, the frequencies and phases of the sinusoids
+        ``z = [sin(w_k t + phi_k), cos(w_k t + phi_k)]_k`` (``None``: no forcing).
+    n_z : int
+        Number of exosystem states ``z`` (twice the number of sinusoid arguments).
     """
 
     matrix: ca.Function
     n_x: int
+    phases: ca.Function | None = None
+    n_z: int = 0
+
+    @property
+    def dimension(self) -> int:
+        """Size of the augmented matrix ``M``: ``n_x + n_z + 1``."""
+        return self.n_x + self.n_z + 1
 
     def augmented(self, p: np.ndarray) -> np.ndarray:
         """``M(p)`` as a dense numpy array."""
-        return np.asarray(self.matrix(p), dtype=float).reshape(self.n_x + 1, self.n_x + 1, order="F")
+        m = self.dimension
+        return np.asarray(self.matrix(p), dtype=float).reshape(m, m, order="F")
+
+    def forcing(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Frequencies and phases of the sinusoids at ``p`` (empty without forcing)."""
+        if self.phases is None:
+            return np.zeros(0), np.zeros(0)
+        w, phi = self.phases(p)
+        return np.asarray(w, dtype=float).ravel(), np.asarray(phi, dtype=float).ravel()
+
+
+def exosystem_state(t: float, omega: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """``z(t) = [sin(w_k t + phi_k), cos(w_k t + phi_k)]_k`` (interleaved)."""
+    a = omega * float(t) + phi
+    return np.column_stack([np.sin(a), np.cos(a)]).ravel()
 
 
 def _discrete_use(fun: ca.Function) -> str | None:
@@ -166,7 +207,7 @@ def _discrete_use(fun: ca.Function) -> str | None:
 
 
 def affine_flow(system: HybridSystem) -> tuple[AffineFlow | None, str]:
-    """Whether the flow of ``system`` is affine in the state and independent of time.
+    """Whether the flow of ``system`` is affine in the state, with forcing that is constant or sinusoidal.
 
     Parameters
     ----------
@@ -176,8 +217,9 @@ def affine_flow(system: HybridSystem) -> tuple[AffineFlow | None, str]:
     Returns
     -------
     (AffineFlow or None, str)
-        The flow as ``A(p) x + b(p)`` and ``""`` when it qualifies; ``None`` and
-        the reason (a phrase completing "the flow of '<name>' ...") otherwise.
+        The flow as ``A(p) x + B(p) z(t) + b(p)`` and ``""`` when it
+        qualifies; ``None`` and the reason (a phrase completing "the flow of
+        '<name>' ...") otherwise.
 
     Examples
     --------
@@ -185,12 +227,12 @@ def affine_flow(system: HybridSystem) -> tuple[AffineFlow | None, str]:
     >>> from hai_analysis.simulate import HybridSystem
     >>> t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p")
     >>> fun = lambda e: ca.Function("f", [t, x, p], [e])
-    >>> affine_flow(HybridSystem("osc", ("q", "v"), fun(ca.vertcat(x[1], -p * x[0])),
+    >>> affine_flow(HybridSystem("osc", ("q", "v"), fun(ca.vertcat(x[1], -p * x[0] + ca.sin(p * t))),
+    ...                          param_names=("k",), param_values=np.array([1.0])))[0].n_z
+    2
+    >>> affine_flow(HybridSystem("chirp", ("q", "v"), fun(ca.vertcat(x[1], ca.sin(t * t))),
     ...                          param_names=("k",), param_values=np.array([1.0])))[1]
-    ''
-    >>> affine_flow(HybridSystem("forced", ("q", "v"), fun(ca.vertcat(x[1], ca.sin(t))),
-    ...                          param_names=("k",), param_values=np.array([1.0])))[1]
-    'depends on time t (a time-varying flow)'
+    'depends on time t other than through sinusoids sin(w t + phi) (a time-varying flow)'
     """
     n = system.n_x
     t, x, p = ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("p", system.n_p)
@@ -204,15 +246,33 @@ def affine_flow(system: HybridSystem) -> tuple[AffineFlow | None, str]:
         return None, "embeds Function calls, which are not analysed (build the flow from SX expressions)"
     if discrete is not None:
         return None, f"uses the piecewise-constant operation '{discrete}' of the state or time"
+    split = split_sinusoids(fun, t, x, p)
+    f, z, n_z = split.flow, split.z, split.n_z
     jac = ca.jacobian(f, x)
     rows = [system.state_names[i] for i in range(n) if ca.depends_on(jac[i, :], x)]
     if rows:
         return None, f"is not affine in the state (the rate of {', '.join(rows)} is nonlinear in x)"
+    if ca.depends_on(f, t):
+        return None, "depends on time t other than through sinusoids sin(w t + phi) (a time-varying flow)"
+    if n_z and ca.depends_on(jac, z):
+        return None, "depends on time t through its state matrix (x multiplied by a sinusoid of t)"
     offset = ca.substitute(f, x, ca.SX.zeros(n))
-    if ca.depends_on(jac, t) or ca.depends_on(offset, t):
-        return None, "depends on time t (a time-varying flow)"
-    big = ca.vertcat(ca.horzcat(jac, offset), ca.SX.zeros(1, n + 1))
-    return AffineFlow(ca.Function(f"{system.name}_affine", [p], [ca.densify(big)]), n), ""
+    forced = ca.jacobian(offset, z) if n_z else ca.SX(n, 0)
+    if n_z and ca.depends_on(forced, z):
+        return None, "depends on time t through products of sinusoids (expand them into sums)"
+    constant = ca.substitute(offset, z, ca.SX.zeros(n_z)) if n_z else offset
+    w = ca.SX.zeros(n_z, n_z)
+    for k, omega in enumerate(split.omega):
+        w[2 * k, 2 * k + 1], w[2 * k + 1, 2 * k] = omega, -omega
+    big = ca.vertcat(ca.horzcat(jac, forced, constant),
+                     ca.horzcat(ca.SX.zeros(n_z, n), w, ca.SX.zeros(n_z, 1)),
+                     ca.SX.zeros(1, n + n_z + 1))
+    matrix = ca.Function(f"{system.name}_affine", [p], [ca.densify(big)])
+    phases = None
+    if n_z:
+        phases = ca.Function(f"{system.name}_forcing", [p],
+                             [ca.densify(ca.vertcat(*split.omega)), ca.densify(ca.vertcat(*split.phi))])
+    return AffineFlow(matrix, n, phases, n_z), ""
 
 
 class ExactFlow:
@@ -246,32 +306,43 @@ class ExactFlow:
             cache.move_to_end(key)
         return value
 
-    def _matrix(self, p: np.ndarray) -> np.ndarray:
+    def _matrix(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``M(p)`` and the frequencies and phases of the forcing at ``p`` (cached)."""
         p = np.ascontiguousarray(p, dtype=float)
-        return self._lru(self._m, p.tobytes(), lambda: self._affine.augmented(p), self._size)
+        return self._lru(self._m, p.tobytes(), lambda: (self._affine.augmented(p), *self._affine.forcing(p)),
+                         self._size)
 
     def _propagators(self, m: np.ndarray, times: np.ndarray, tag: str) -> tuple[np.ndarray, np.ndarray]:
-        """``(Phi[k], gamma[k])`` with ``expm(times[k] M) = [[Phi, gamma], [0, 1]]``."""
+        """``(Phi[k], gamma[k])``: the first ``n_x`` rows of ``expm(times[k] M)``, split off its last column."""
+        n, n_y = self._n, m.shape[0] - 1
+
         def make() -> tuple[np.ndarray, np.ndarray]:
             scaled = times[:, None, None] * m[None, :, :]
             if not np.all(np.isfinite(scaled)):
-                nan = np.full((times.size, self._n + 1, self._n + 1), np.nan)
-                return nan[:, :-1, :-1], nan[:, :-1, -1]
+                nan = np.full((times.size, n, n_y + 1), np.nan)
+                return nan[:, :, :-1], nan[:, :, -1]
             with np.errstate(over="ignore", invalid="ignore"):
                 e = expm(scaled)
-            return np.ascontiguousarray(e[:, :-1, :-1]), np.ascontiguousarray(e[:, :-1, -1])
+            return np.ascontiguousarray(e[:, :n, :-1]), np.ascontiguousarray(e[:, :n, -1])
 
         size = self._size if tag == "grid" else POINT_CACHE
         return self._lru(self._props[tag], (m.tobytes(), times.tobytes()), make, size)
 
-    def chunk(self, h: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """States at ``t + h * grid`` from ``x`` at ``t``: shape ``(N, n_x)``."""
-        phi, gamma = self._propagators(self._matrix(p), float(h) * self._grid, "grid")
-        with np.errstate(over="ignore", invalid="ignore"):
-            return (phi.reshape(-1, self._n) @ x).reshape(-1, self._n) + gamma
+    def _start(self, t: float, x: np.ndarray, omega: np.ndarray, phi: np.ndarray) -> np.ndarray:
+        """The augmented start point ``[x; z(t)]`` (``x`` itself without forcing)."""
+        return x if omega.size == 0 else np.concatenate([x, exosystem_state(t, omega, phi)])
 
-    def point(self, tau: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """The state after ``tau`` (may be negative) from ``x``."""
-        phi, gamma = self._propagators(self._matrix(p), np.array([float(tau)]), "point")
+    def chunk(self, t: float, h: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """States at ``t + h * grid`` from ``x`` at ``t``: shape ``(N, n_x)``."""
+        m, omega, phi = self._matrix(p)
+        prop, gamma = self._propagators(m, float(h) * self._grid, "grid")
+        y = self._start(t, x, omega, phi)
         with np.errstate(over="ignore", invalid="ignore"):
-            return phi[0] @ x + gamma[0]
+            return (prop.reshape(-1, y.size) @ y).reshape(-1, self._n) + gamma
+
+    def point(self, t: float, tau: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The state at ``t + tau`` (``tau`` may be negative) from ``x`` at ``t``."""
+        m, omega, phi = self._matrix(p)
+        prop, gamma = self._propagators(m, np.array([float(tau)]), "point")
+        with np.errstate(over="ignore", invalid="ignore"):
+            return prop[0] @ self._start(t, x, omega, phi) + gamma[0]

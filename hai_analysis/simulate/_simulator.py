@@ -34,7 +34,7 @@ import numpy as np
 
 from .._errors import ParameterError, SimulationError
 from ._compiled import CompiledSystem, compiled_for
-from ._exact import ExactFlow
+from ._exact import EXACT_AUTO_MAX_DIMENSION, ExactFlow
 from ._events import TIME_ULPS, EventCalls, locate_dense, locate_reintegrate
 from ._fastcall import FastCall, fast_calls
 from ._mission import Arc as _Arc, Mission as _Mission, Stop as _Stop
@@ -73,7 +73,8 @@ class Simulator:
     ------
     ParameterError
         With ``flow_solver="exact"`` for a system whose flow is not affine in
-        the state or depends on time (the message says which).
+        the state or depends on time other than through sinusoids (the message
+        says which).
 
     Examples
     --------
@@ -105,10 +106,13 @@ class Simulator:
             return None
         if how == "exact" and c.affine is None:
             raise ParameterError(
-                f"flow_solver='exact' needs a flow that is affine in the state and independent of time, but the "
+                f"flow_solver='exact' needs a flow that is affine in the state, with constant or sinusoidal forcing, "
+                f"but the "
                 f"flow of '{self.system.name}' {c.affine_reason}; use flow_solver='auto' (exact where it applies) "
                 "or 'integrate'"
             )
+        if how == "auto" and c.affine is not None and c.affine.dimension > EXACT_AUTO_MAX_DIMENSION:
+            return None
         return c.affine
 
     @property
@@ -185,7 +189,7 @@ class Simulator:
         """Flow from ``(ta, xa)`` for ``tau``; returns the state and ``psi`` there."""
         f = self._f
         if self._affine is not None:
-            xf = self._exact.point(tau, xa, p)
+            xf = self._exact.point(ta, tau, xa, p)
         else:
             pt = f["point"]
             pt.args[0][:] = xa
@@ -202,7 +206,7 @@ class Simulator:
     def _chunk(self, t: float, h: float, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Stop | None]:
         """Grid times, states (rows) and psi of one chunk; a failure truncates it."""
         if self._affine is not None:
-            xs = self._exact.chunk(h, x, p)
+            xs = self._exact.chunk(t, h, x, p)
             grid_t = t + h * self._c.grid
             return self._screen(grid_t, xs, lambda xs_ok: self._screener.chunk(grid_t, xs_ok, p))
         ch = self._f["chunk"]
