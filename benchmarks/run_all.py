@@ -50,9 +50,6 @@ TARGET_IMPORT_S = 1.0            # import of hai_analysis.simulate under 1 s
 
 #: The paper's swarm size.
 PAPER_AGENTS = 10
-#: Region radius (km, |x_p|_2) of the certify rows above PAPER_AGENTS agents: the default 0.1 km lets
-#: neighbours on the ring coincide at 100 agents (spacing 2 R* sin(pi/100) = 0.086 km), which certify refuses.
-LARGE_SWARM_REGION_KM = 0.05
 #: Groups that ``--only`` can re-measure.
 GROUPS = ("import", "one mission", "batch", "swarm size", "certify", "sweep", "profile")
 
@@ -81,7 +78,7 @@ class Mode:
 FULL = Mode("full", horizon=40.0, mission_repeats=7, batch_sizes=(100, 1000), batch_horizon=40.0,
             batch_budget_s={100: 150.0, 1000: 200.0}, baseline_batch_sizes=(100,),
             agents=(10, 30, 100, 300, 1000), agents_horizon=40.0, agents_budget_s=120.0,
-            certify_agents=(10, 100, 1000), certify_budget_s={10: 180.0, 100: 120.0, 1000: 60.0},
+            certify_agents=(10, 100, 1000), certify_budget_s={10: 180.0, 100: 120.0, 1000: 600.0},
             sweep_budget_s=240.0, import_repeats=5)
 QUICK = Mode("quick", horizon=2.5, mission_repeats=2, batch_sizes=(3, 6), batch_horizon=1.0,
              batch_budget_s={3: 30.0, 6: 30.0}, baseline_batch_sizes=(3,), agents=(3, 6),
@@ -177,9 +174,8 @@ def _certify_rows(mode: Mode) -> list[dict]:
         return [rows_mod.skipped("certify", "certify", "certify and tau-bounds", "run only in full mode")]
     jobs = []
     for n in mode.certify_agents:
+        # the region radius is the default, by size (0.1 km at 10 agents, 0.031 at 100, 0.0031 at 1,000)
         sets = [] if n == PAPER_AGENTS else ["--set", f"n_agents={n}"]
-        if n > PAPER_AGENTS:
-            sets += ["--region-radius", f"{LARGE_SWARM_REGION_KM:g}"]
         budget = mode.certify_budget_s[n]
         jobs.append((f"certify_{n}", f"certify search_and_rescue, n_a = {n}",
                      ["certify", "search_and_rescue", "--no-front", "--quiet", *sets], budget))

@@ -170,7 +170,7 @@ def test_seeds_must_be_non_negative(runner, args):
     (["--set", "tau_c=0"], "is out of range"),
     (["--horizon", "1e12"], "--horizon must be in (0, 10000] s"),
     (["--horizon", "nan"], "--horizon must be in (0, 10000] s"),
-    (["--set", "n_agents=1000000000"], "n_agents must be an integer in [2, 200]"),
+    (["--set", "n_agents=1000000000"], "n_agents must be an integer in [2, 1000]"),
     (["--set", "n_survivors=100000"], "n_survivors must be an integer in [1, 1000]"),
     (["--set", "survivor_seed=-1"], "survivor_seed must be a non-negative integer"),
     (["--mission", "a"], "unknown mission 'a'"),

@@ -293,7 +293,7 @@ def test_a_3000_state_loop_file_is_refused_quickly_with_the_limit(runner, tmp_pa
                                  ["tau-bounds", "search_and_rescue"]])
 def test_model_size_caps_hold_in_every_command_that_builds_a_model(runner, cmd):
     res = runner.invoke(main, [*cmd, "--set", "n_agents=1000000000"])
-    refused(res, "n_agents must be an integer in [2, 200]", "Fix:")
+    refused(res, "n_agents must be an integer in [2, 1000]", "Fix:")
 
 
 # ---------------------------------------------------------------- 4. a certificate and a model of another kind

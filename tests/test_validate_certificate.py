@@ -49,7 +49,9 @@ def test_tau_above_the_boundary_is_caught_with_witness(forced):
     assert falsify_certificate(bad, budget=8)["broken"]
 
 
-@pytest.mark.parametrize("block, entry, factor", [("commander", (2, 2), 0.2), ("plant", (0, 0), 5.0)])
+#: Edits that break U (the plant's: rho weighted 25 times, caught by the flow check at t = 3 s; in the
+#: certificate's mean-offset units a factor 5 is still a Lyapunov function on these 6 arcs).
+@pytest.mark.parametrize("block, entry, factor", [("commander", (2, 2), 0.2), ("plant", (0, 0), 25.0)])
 def test_edited_matrix_with_unchanged_fingerprint_is_caught(forced, block, entry, factor):
     """The model fingerprint stays valid (only P changed); simulation shows U is not a Lyapunov function."""
     P = [np.array(M) for M in forced.blocks[block]["P"]]

@@ -41,7 +41,8 @@ def trigger_quadratic_form(loop, oc, params, sampler, coords, t: float) -> np.nd
     CertificateError
         If ``V - W`` is not exactly such a quadratic form (naming why).
     """
-    if coords.decoupled is not None or not np.allclose(coords.lift, np.eye(len(coords.q_index))):
+    if coords.decoupled is not None or coords.scale is not None \
+            or not np.allclose(coords.lift, np.eye(len(coords.q_index))):
         raise CertificateError("check mode needs block coordinates that are components of q (no reduction hook)")
     n_q = len(oc.names)
     q, ts = ca.SX.sym("q", n_q), ca.SX.sym("t")

@@ -7,7 +7,8 @@ CasADi expressions for the verifier's automatic differentiation):
   frozen at ``P_i(tau_i)`` for ``eta >= tau_i`` (``P(min(eta, tau))``);
 * ``y_i = q[q_index]``, ``r_i = L_i' y_i`` (the non-decoupled reduced
   coordinates) and, if block ``i`` has a decoupled state ``s``, ``|y_i - L_i r_i|``
-  stands for it: ``V_i = r' P_rr r + P_ss |y - L r|^2``
+  stands for it, each multiplied by the coordinates' scale ``c``:
+  ``V_i = (c r)' P_rr (c r) + P_ss c_s^2 |y - L r|^2``
   (:class:`~hai_analysis.certify.BlockCoordinates`);
 * ``U = max(V_p, rho V_c)``, certified to decrease at least as
   ``U(t) <= U(0) exp(-kappa t)`` on every solution in the sublevel set.
@@ -66,10 +67,12 @@ class BlockLyapunov:
         r = y @ L
         Pe = interp_grid(self.P, q[:, self.timer], self.tau)
         lin, dec = self._split()
+        s = self.coords.scales()
         Prr = Pe[:, lin][:, :, lin]
-        V = np.einsum("mi,mij,mj->m", r, Prr, r)
+        rs = r * s[lin]
+        V = np.einsum("mi,mij,mj->m", rs, Prr, rs)
         if dec is not None:
-            V = V + Pe[:, dec, dec] * np.sum((y - r @ L.T) ** 2, axis=1)
+            V = V + Pe[:, dec, dec] * s[dec] ** 2 * np.sum((y - r @ L.T) ** 2, axis=1)
         return V
 
     def V_sym(self, q: ca.SX) -> ca.SX:
@@ -83,9 +86,11 @@ class BlockLyapunov:
         for k in range(N):
             Pe = Pe + ca.fmin(ca.fmax(sN - k, 0), 1) * ca.DM(self.P[k + 1] - self.P[k])
         lin, dec = self._split()
-        V = ca.bilin(Pe[lin, lin], r, r)
+        s = self.coords.scales()
+        rs = r * ca.DM(s[lin]) if self.coords.scale is not None else r
+        V = ca.bilin(Pe[lin, lin], rs, rs)
         if dec is not None:
-            V = V + Pe[dec, dec] * ca.sumsqr(y - ca.mtimes(L, r))
+            V = V + Pe[dec, dec] * (s[dec] ** 2 if self.coords.scale is not None else 1.0) * ca.sumsqr(y - ca.mtimes(L, r))
         return V
 
 
@@ -118,7 +123,12 @@ class CertificateLyapunov:
         return np.maximum(Vp, self.rho * Vc)
 
     def sandwich_gap(self, q: np.ndarray) -> np.ndarray:
-        """``min(V_p - |y_p|^2, V_c - |y_c|^2)`` per row (the lower bounds ``P >= I`` claim it is ``>= 0``)."""
+        """``min(V_p - |xi_p|^2, V_c - |xi_c|^2)`` per row (the lower bounds ``P >= I`` claim it is ``>= 0``).
+
+        ``|xi|^2 = |y|^2`` for unscaled coordinates (``L`` orthonormal); with a scale each state counts in
+        its units (:class:`~hai_analysis.certify.BlockCoordinates`).
+        """
         Vp, Vc = self.V(q)
-        yp, yc = self.plant.y(q), self.commander.y(q)
-        return np.minimum(Vp - np.sum(yp ** 2, axis=1), Vc - np.sum(yc ** 2, axis=1))
+        xp = self.plant.coords.xi(self.plant.y(q))
+        xc = self.commander.coords.xi(self.commander.y(q))
+        return np.minimum(Vp - np.sum(xp ** 2, axis=1), Vc - np.sum(xc ** 2, axis=1))

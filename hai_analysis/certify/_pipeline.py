@@ -38,12 +38,21 @@ from ._status import solver_record
 from ._status import CertificateStatus
 from ._two_block import best_block, small_gain, trigger_form
 
-__all__ = ["certify", "equilibrium_of", "sublevel", "decay_rate", "prepare_blocks"]
+__all__ = ["certify", "equilibrium_of", "sublevel", "region_level", "decay_rate", "prepare_blocks"]
+
+
+def region_level(region: dict) -> float:
+    """``(c r)^2``: ``|xi|^2 <= (c r)^2`` keeps the region's components within ``r``.
+
+    ``c`` is ``region["coordinate_scale"]`` (default 1), the smallest scale of the block
+    coordinates on the region's components (:class:`BlockCoordinates`): ``|x| <= |xi| / c``.
+    """
+    return (float(region["radius"]) * float(region.get("coordinate_scale", 1.0))) ** 2
 
 
 def sublevel(region: dict, rho: float) -> float:
     """``c`` with ``{U <= c}`` inside the region: ``V_p >= |xi_p|^2`` and ``rho V_c >= rho |xi_c|^2``."""
-    r2 = float(region["radius"]) ** 2
+    r2 = region_level(region)
     return r2 * min(1.0, rho) if region.get("bounds") == "both blocks" else r2
 
 

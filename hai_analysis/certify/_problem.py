@@ -95,24 +95,72 @@ class BlockCoordinates:
     ``y = q[q_index]``; the non-decoupled reduced coordinates are ``r = L' y``
     (``L`` = :attr:`lift`, orthonormal columns); a decoupled state (at most
     one, :attr:`decoupled`) stands for the isotropic remainder ``|y - L r|``.
-    So ``V_i(q) = r' P_rr r + P_ss |y - L r|^2`` with the reduced ``P``; the
-    dense case has ``L = I`` and nothing decoupled.
+    Each state is then multiplied by its :attr:`scale` (default 1), so
+    ``xi = scale * (r, |y - L r|)`` and ``V_i(q) = xi' P xi`` with the reduced
+    ``P`` (no cross terms of a decoupled state); the dense case has ``L = I``,
+    nothing decoupled and no scale.  A scale is a choice of units (e.g. the
+    mean radial offset of a swarm instead of its projection on a unit
+    vector): the small-gain bound ``|xi_j|^2 <= V_j / mu_j`` depends on it.
     """
 
     q_index: tuple[int, ...]
     lift: np.ndarray
     decoupled: int | None = None
+    scale: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.scale is not None:
+            s = tuple(float(v) for v in self.scale)
+            if len(s) != self.n or not all(np.isfinite(v) and v > 0 for v in s):
+                raise ParameterError(f"coordinate scale must be {self.n} positive finite numbers; got {self.scale!r}")
+            object.__setattr__(self, "scale", s)
+
+    @property
+    def n(self) -> int:
+        """Dimension of the block's state ``xi``."""
+        return int(np.asarray(self.lift).shape[1]) + (self.decoupled is not None)
+
+    def scales(self) -> np.ndarray:
+        """The scale of each state of ``xi`` (ones without a scale)."""
+        return np.ones(self.n) if self.scale is None else np.asarray(self.scale, dtype=float)
+
+    def xi(self, y: np.ndarray) -> np.ndarray:
+        """``xi`` of each row of ``y = q[:, q_index]`` (numpy)."""
+        y = np.atleast_2d(y)
+        L = np.asarray(self.lift, dtype=float)
+        r = y @ L
+        out = np.zeros((y.shape[0], self.n))
+        lin = [k for k in range(self.n) if k != self.decoupled]
+        out[:, lin] = r
+        if self.decoupled is not None:
+            out[:, self.decoupled] = np.linalg.norm(y - r @ L.T, axis=1)
+        return out * self.scales()
+
+    def xi_sym(self, y):
+        """``xi`` as a CasADi expression of the column ``y`` (the remainder's norm smoothed at 0 by 1e-300)."""
+        import casadi as ca
+
+        L = ca.DM(np.asarray(self.lift, dtype=float))
+        r = ca.mtimes(L.T, y)
+        parts = [r[k] for k in range(r.numel())]
+        if self.decoupled is not None:
+            parts.insert(self.decoupled, ca.sqrt(ca.sumsqr(y - ca.mtimes(L, r)) + 1e-300))
+        return ca.vertcat(*parts) * ca.DM(self.scales())
 
     def to_dict(self) -> dict:
-        """JSON-ready form."""
-        return {"q_index": list(self.q_index), "lift": np.asarray(self.lift).tolist(), "decoupled": self.decoupled}
+        """JSON-ready form (``scale`` only when set, so that unscaled records keep their form)."""
+        d = {"q_index": list(self.q_index), "lift": np.asarray(self.lift).tolist(), "decoupled": self.decoupled}
+        if self.scale is not None:
+            d["scale"] = list(self.scale)
+        return d
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "BlockCoordinates":
         """Inverse of :meth:`to_dict`."""
         dec = d.get("decoupled")
+        scale = d.get("scale")
         return cls(tuple(int(i) for i in d["q_index"]), np.asarray(d["lift"], dtype=float),
-                   None if dec is None else int(dec))
+                   None if dec is None else int(dec), None if scale is None else tuple(scale))
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
 """``U = xi' P(eta_p, eta_c) xi`` of a two-timer certificate, evaluated on offset coordinates ``q``.
 
 ``xi = [xi_p; xi_c]`` is read off ``q`` with each block's coordinates
-(:class:`~hai_analysis.certify.BlockCoordinates`: ``r = L' y``, and a decoupled
-state stands for ``|y - L r|``); ``P`` is interpolated on the certificate's
+(:class:`~hai_analysis.certify.BlockCoordinates`: ``r = L' y``, a decoupled
+state stands for ``|y - L r|``, each times the coordinates' scale); ``P`` is interpolated on the certificate's
 triangulation of ``[0, tau_p] x [0, tau_c]`` (timers clipped to the grid: the
 claim covers intervals up to ``tau_i``, where a sample is due).
 """
@@ -43,16 +43,7 @@ class _Block:
     n: int
 
     def xi(self, q: np.ndarray) -> np.ndarray:
-        y = q[:, list(self.coords.q_index)]
-        L = self.coords.lift
-        r = y @ L
-        dec = self.coords.decoupled
-        out = np.zeros((q.shape[0], self.n))
-        lin = [k for k in range(self.n) if k != dec]
-        out[:, lin] = r
-        if dec is not None:
-            out[:, dec] = np.linalg.norm(y - r @ L.T, axis=1)
-        return out
+        return self.coords.xi(q[:, list(self.coords.q_index)])
 
     def y(self, q: np.ndarray) -> np.ndarray:
         return q[:, list(self.coords.q_index)]
@@ -94,6 +85,6 @@ class TwoTimerLyapunov:
         return np.einsum("mi,mij,mj->m", x, Pe, x)
 
     def sandwich_gap(self, q: np.ndarray) -> np.ndarray:
-        """``U - |y_p|^2 - |y_c|^2`` per row (``P >= I`` and an orthonormal lift claim it is ``>= 0``)."""
+        """``U - |xi_p|^2 - |xi_c|^2`` per row (``P >= I`` claims it is ``>= 0``; ``|xi| = |y|`` without a scale)."""
         q = np.atleast_2d(q)
-        return self.U(q) - np.sum(self.plant.y(q) ** 2, axis=1) - np.sum(self.commander.y(q) ** 2, axis=1)
+        return self.U(q) - np.sum(self.plant.xi(q) ** 2, axis=1) - np.sum(self.commander.xi(q) ** 2, axis=1)

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from .._errors import ParameterError
-from ._pipeline import prepare_blocks
+from ._pipeline import prepare_blocks, region_level
 from ._problem import CertificationProblem, CertifySettings
 from ._sg_certificate import SmallGainCertificate
 from ._status import CertificateStatus
@@ -154,7 +154,7 @@ def certify_two_timer(loop, problem: CertificationProblem | None = None, setting
             if t_c is not None:
                 front.append([float(fp), float(t_c)])
     timings.update(total_s=time.perf_counter() - t0, solves=count[0])
-    region["sublevel"] = float(region["radius"]) ** 2
+    region["sublevel"] = region_level(region)
     region["sublevel_meaning"] = "U = xi' P(eta_p, eta_c) xi >= |xi|^2, so U <= sublevel implies the state is in the region"
     reason = (f"certified relative to {op.label}: one Lyapunov function of both timers, every recomputed margin holds "
               f"at tau_p = {tp:.4g} s, tau_c = {tc:.4g} s ({tau_note}); decay rate {sol.a:.4g}/s")

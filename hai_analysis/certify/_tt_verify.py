@@ -21,6 +21,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from ._pipeline import region_level
 from ._problem import CertificationProblem, CertifySettings
 from ._rational import exact_positive_definite, frac_add, frac_matmul, frac_scale, frac_T, to_fractions
 from ._tt_certificate import TwoTimerCertificate
@@ -178,8 +179,8 @@ def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProb
     fail = _exact_failure(fresh, P, tp, tc, a, lam)
     checks.append(_check("positivity, flow and jump claims (exact rational)", fail is None,
                          "all hold exactly" if fail is None else f"{fail[0]}: {fail[1]}"))
-    level = float(cert.region["sublevel"])
-    checks.append(_check("region of attraction estimate inside the region", level <= radius ** 2 * (1 + 1e-12),
-                         f"{{U <= {level:.4g}}} must lie in the region: U >= |xi|^2 needs level <= {radius ** 2:.4g}"))
+    level, allowed = float(cert.region["sublevel"]), region_level({**data.region, "radius": radius})
+    checks.append(_check("region of attraction estimate inside the region", level <= allowed * (1 + 1e-12),
+                         f"{{U <= {level:.4g}}} must lie in the region: U >= |xi|^2 needs level <= {allowed:.4g}"))
     checks.append(_check("decay rate positive", a > 0, f"a = {a:.4g}/s"))
     return VerificationReport(tuple(checks))

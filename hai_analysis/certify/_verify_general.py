@@ -76,7 +76,8 @@ def _same_block(stored: LinearBlock, block: LinearBlock, rec: dict, coords) -> b
             and all(_close(u.E, v.E) and _close(u.G, v.G) and u.delta >= v.delta * (1 - MATRIX_TOL)
                     for u, v in zip(stored.uncertain, block.uncertain))
             and list(c["q_index"]) == list(coords.q_index) and _close(c["lift"], coords.lift)
-            and c.get("decoupled") == coords.decoupled)
+            and c.get("decoupled") == coords.decoupled
+            and _close(c.get("scale", np.ones(coords.n)), coords.scales()))
 
 
 def start_checks(cert, loop, problem, settings):
@@ -155,6 +156,11 @@ def _block_checks(name, rec, block, coords) -> list[Check]:
     out.append(_check(f"{name}: blocks match the model", same,
                       "F, N, J, coordinates and remainder bounds recomputed from the model agree" if same
                       else "stored block matrices, coordinates or bounds differ from those of the model"))
+    # The claims are the stored block's: its remainder bounds may exceed the model's (a looser enclosure
+    # when it was made; checked above), and every inequality with a larger bound implies the one with
+    # the model's, so the rest is rechecked with the stored block once it matches the model.
+    if same:
+        block = stored
     P = [np.asarray(M, float) for M in rec["P"]]
     if len(P) < 2 or any(M.shape != (block.n, block.n) for M in P):
         out.append(_check(f"{name}: Lyapunov grid", False, f"P must be at least 2 matrices of size {block.n}"))

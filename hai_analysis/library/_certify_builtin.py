@@ -105,6 +105,8 @@ def rebuild(record: Mapping, *, mode: str = "design", region_radius=None, model_
             settings.setdefault("assembly", LEGACY_ASSEMBLY)   # a record from before the setting
         config = spec.config_type(**settings)
         options = dict(record.get("options") or {})
+        for key, value in spec.legacy_options.items():
+            options.setdefault(key, value)            # a record from before the option
         stored_radius = options.get("region_radius") if "region_radius" in spec.certify_options \
             else options.pop("region_radius", None)
         loop, problem = builtin_problem(spec, config, record.get("parameters"), options, mode=mode,

@@ -10,7 +10,7 @@ configuration (changes the graph, e.g. ``reference_reading=typeset``,
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
 from .._errors import ParameterError
@@ -53,6 +53,9 @@ class BuiltinModel:
         blocks, interval remainder bounds).
     certify_options : tuple of str
         Names of the options ``certification`` accepts (e.g. ``manifold``).
+    legacy_options : mapping
+        Option values a certificate's record means when it lacks the key (it
+        was made before the option existed), applied when rebuilding it.
     certifiable : str
         What can be certified about the model (listed by ``models --json``).
     """
@@ -68,6 +71,7 @@ class BuiltinModel:
     certification: Callable | None = None
     certify_options: tuple[str, ...] = ()
     certifiable: str = ""
+    legacy_options: Mapping = field(default_factory=dict)
 
 
 def _registry() -> dict[str, BuiltinModel]:

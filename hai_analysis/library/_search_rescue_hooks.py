@@ -60,20 +60,21 @@ def paper_summary(loop, traj, params) -> dict:
 
 def certification(config, params, options, *, mode="design", taus=None, region_radius=None):
     """The registry's certification hook: :func:`._search_rescue_problem.search_and_rescue_problem`."""
-    from ._search_rescue_problem import DENSE_REGION_RADIUS, REGION_RADIUS, search_and_rescue_problem
+    from ._search_rescue_problem import search_and_rescue_problem
 
     opts = dict(options)
-    default = REGION_RADIUS if bool(opts.get("hooks", True)) else DENSE_REGION_RADIUS
-    radius = region_radius if region_radius is not None else opts.get("region_radius", default)
+    radius = region_radius if region_radius is not None else opts.get("region_radius")   # None: by size
     return search_and_rescue_problem(config, manifold_kind=opts.get("manifold", "forced"), mode=mode, params=params,
-                                     taus=taus, region_radius=radius, hooks=bool(opts.get("hooks", True)))
+                                     taus=taus, region_radius=radius, hooks=bool(opts.get("hooks", True)),
+                                     radial=opts.get("radial", "mean"))
 
 
 SEARCH_AND_RESCUE = BuiltinModel(
     "search_and_rescue", "the paper's swarm search-and-rescue example (10 agents, 10 survivors)",
     SearchRescueConfig, search_and_rescue, mission_initial_state, tuple(MISSIONS),
     convergence=commander_convergence, summary_extras=paper_summary, certification=certification,
-    certify_options=("manifold", "hooks", "region_radius"),
+    certify_options=("manifold", "hooks", "region_radius", "radial"),
+    legacy_options={"radial": "unit"},
     certifiable="two-sampler small-gain certificate relative to the forced steady-state motion (or the reference "
                 "with controller=feedforward), local on |x_p| <= 0.1 km (without hooks: dense blocks on the box "
                 "|q_k| <= 0.001); the reference itself is not certified")

@@ -63,8 +63,10 @@ RESIDUAL_TRANSIENT_END = 0.4
 TWO_PI = 2.0 * np.pi
 #: Allowed sizes ``[lo, hi]``: the graph has n_agents^2 cohesion terms; building it pair by pair takes about
 #: 7 s at 200 agents (20 s at 300), in matrix form (``assembly``, the default above 64 agents) 0.5 s at 200
-#: (1.5 s at 300, 12 s at 1000), and about 3.5 s at 1000 survivors (measured).
-SIZE_RANGES = {"n_agents": (2, 200), "n_survivors": (1, 1000)}
+#: (1.5 s at 300, 8.5 s at 1000), and about 3.5 s at 1000 survivors (measured).
+SIZE_RANGES = {"n_agents": (2, 1000), "n_survivors": (1, 1000)}
+#: Most agents for ``assembly="pairwise"`` (the pair-by-pair graph grows as n_a^2 Python steps).
+PAIRWISE_LIMIT = 200
 #: Allowed ranges of the settings that place the survivors (km, fraction of the horizon, s).
 FLOAT_RANGES = {"survivor_spread": (0.0, 1e3), "survivor_window": (0.0, 1.0), "horizon": (0.0, MAX_HORIZON)}
 
@@ -99,7 +101,7 @@ class SearchRescueConfig:
     ----------
     n_agents, n_survivors : int
         Swarm size ``n_a`` and number of survivors ``n_s`` (paper: 10, 10;
-        allowed ranges :data:`SIZE_RANGES`: 2..200 and 1..1000).
+        allowed ranges :data:`SIZE_RANGES`: 2..1000 and 1..1000; ``assembly="pairwise"`` at most 200 agents).
     reference_reading, status_reading, error_reading : str
         See the module docstring.
     controller : {"proportional", "feedforward"}
@@ -195,6 +197,10 @@ class SearchRescueConfig:
             if isinstance(v, bool) or int(v) != v or not lo <= v <= hi:
                 raise ParameterError(f"{name} must be an integer in [{lo}, {hi}]; got {v!r}. Fix: --set {name}=<an "
                                      f"integer in that range> (the upper limit bounds the model's size)")
+        if self.assembly == "pairwise" and self.n_agents > PAIRWISE_LIMIT:
+            raise ParameterError(f"assembly='pairwise' builds the swarm terms pair by pair and is limited to "
+                                 f"{PAIRWISE_LIMIT} agents; got n_agents={self.n_agents}. Fix: assembly='auto' "
+                                 "(matrix form above 64 agents)")
         if isinstance(self.survivor_seed, bool) or int(self.survivor_seed) != self.survivor_seed \
                 or self.survivor_seed < 0:
             raise ParameterError(f"survivor_seed must be a non-negative integer; got {self.survivor_seed!r}. "

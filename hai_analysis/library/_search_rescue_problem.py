@@ -37,6 +37,7 @@ import numpy as np
 
 from .._errors import ModelDefinitionError, ParameterError
 from ..certify import BlockCoordinates, BlockData, CertificationProblem, LinearBlock, UncertainInput, linearise
+from ..certify._rescale import rescale_blocks
 from ._search_rescue import search_and_rescue
 from ._search_rescue_equilibrium import commander_equilibrium
 from ._search_rescue_manifold import (MANIFOLDS, cohesion_hessian_bound, formation_min_distance, manifold, reduction,
@@ -44,7 +45,7 @@ from ._search_rescue_manifold import (MANIFOLDS, cohesion_hessian_bound, formati
 from ._search_rescue_params import SearchRescueConfig
 from ._swarm_terms import LEGACY_ASSEMBLY
 
-__all__ = ["search_and_rescue_problem", "REGION_RADIUS", "DENSE_REGION_RADIUS", "PARALLEL_TOL", "config_from_record"]
+__all__ = ["search_and_rescue_problem", "default_region_radius", "RADIAL_UNITS", "LEGACY_RADIAL", "REGION_RADIUS", "REGION_SPACING_FRACTION", "DENSE_REGION_RADIUS", "PARALLEL_TOL", "config_from_record"]
 
 #: Radius (km, Euclidean norm of x_p) of the region on which the cohesion bounds are used.
 REGION_RADIUS = 0.1
@@ -52,8 +53,27 @@ REGION_RADIUS = 0.1
 #: remainder bounds scale with the box, and at 0.1 the interval bound of the cohesion error row (about 50)
 #: is too large for any small gain; at 0.001 it is 0.24 and tau* = 0.519 s is certified.
 DENSE_REGION_RADIUS = 1e-3
+#: With hooks and no radius given, the region is at most this fraction of the largest radius that keeps
+#: neighbours on the ring apart (min distance / sqrt 2): REGION_RADIUS (0.1 km) at the paper's 10 agents,
+#: smaller above 30 agents (0.031 km at 100, 0.0031 km at 1,000); 0.1 km lets neighbours coincide from 61.
+REGION_SPACING_FRACTION = 0.5
+#: Units of the reduced plant (``radial`` of :func:`search_and_rescue_problem`): "mean" divides rho and
+#: |x_perp| by sqrt(n_a); on the example's blocks at tau = 0.5 s the product c_p c_c is 0.18 at 10 agents
+#: and 0.14 at 100 in "mean" units, 0.67 and 6.6 in "unit" ones (tests/test_certify_radial.py).
+RADIAL_UNITS = ("mean", "unit")
+#: What a certificate made before the option was made in.
+LEGACY_RADIAL = "unit"
 #: |grad c - (grad c . d) d| below which the symmetry reduction is used.
 PARALLEL_TOL = 1e-10
+
+
+def default_region_radius(config: SearchRescueConfig, R_star: float) -> float:
+    """``min(REGION_RADIUS, REGION_SPACING_FRACTION * d_min / sqrt 2)``, ``d_min`` the ring's spacing at ``R*``.
+
+    On ``|x_p|_2 <= r`` two neighbours are at least ``d_min - sqrt(2) r`` apart, which the proved cohesion
+    bound needs to be positive; the default keeps half of ``d_min``.
+    """
+    return float(min(REGION_RADIUS, REGION_SPACING_FRACTION * formation_min_distance(config, R_star) / np.sqrt(2.0)))
 
 
 def config_from_record(record: dict) -> SearchRescueConfig:
@@ -77,15 +97,14 @@ def _ring(n_agents: int) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
-def _blocks_hook(config: SearchRescueConfig, op, eq):
+def _blocks_hook(config: SearchRescueConfig, op, eq, radial: str = "mean"):
     def blocks(ctx) -> BlockData:
         loop, oc, p, times = ctx.loop, ctx.offsets, ctx.params, ctx.settings.check_times
         n_x = config.n_agents * 2
         X_sym = ca.SX.sym("X", n_x)
-        grad = ca.Function("grad_c", [X_sym], [ca.jacobian(loop.dynamics.h_a(X_sym, p)[-1], X_sym)])
+        grad = ca.Function("grad_c", [X_sym], [ca.gradient(loop.dynamics.h_a(X_sym, p)[-1], X_sym)])
         g = np.asarray(grad(np.asarray(op.X(times[0], p)).ravel())).ravel()
         red = reduction(loop, oc, config, p, g)
-        A = linearise(oc, p, red, times)
         dh = _ring(config.n_agents)
         if np.linalg.norm(g - (g @ dh) * dh) > PARALLEL_TOL * max(1.0, np.linalg.norm(g)):
             raise ModelDefinitionError("the cohesion gradient is not radial at the manifold; the symmetry reduction "
@@ -98,8 +117,11 @@ def _blocks_hook(config: SearchRescueConfig, op, eq):
         T = np.zeros((n_x + 1 + n_c, 3 + n_c))
         T[:n_x, 0], T[:n_x, 1], T[n_x, 2] = dh, u, 1.0
         T[n_x + 1:, 3:] = np.eye(n_c)
-        Ar = T.T @ A @ T
-        if np.max(np.abs(A @ T - T @ Ar)) > PARALLEL_TOL * max(1.0, np.max(np.abs(A))):
+        # A T by 3 + n_c directional derivatives (not the whole Jacobian: the cost does not grow with
+        # n_a beyond one evaluation of the flow); T has orthonormal columns, so Ar = T' (A T)
+        AT = linearise(oc, p, red, times, directions=T)
+        Ar = T.T @ AT
+        if np.max(np.abs(AT - T @ Ar)) > PARALLEL_TOL * max(1.0, np.max(np.abs(AT))):
             raise ModelDefinitionError("span{d, x_perp} is not invariant under the linearisation")
         r = float(ctx.region_radius)
         s_min = formation_min_distance(config, eq[2]) - np.sqrt(2.0) * r
@@ -119,7 +141,12 @@ def _blocks_hook(config: SearchRescueConfig, op, eq):
                                 ("P", "T", "e_u"), (UncertainInput("cohesion remainder", Ec, Gc, H * r / 2.0),))
         lift_p = np.zeros((n_x + 1, 2))
         lift_p[:n_x, 0], lift_p[n_x, 1] = dh, 1.0
-        coords = {"plant": BlockCoordinates(red.plant, lift_p, decoupled=1),
+        scale = None
+        if radial == "mean":     # rho / sqrt(n_a) is the mean radial offset; |x_perp| alike
+            c = 1.0 / np.sqrt(config.n_agents)
+            scale = (c, c, 1.0)
+            plant, commander = rescale_blocks(plant, commander, scale)
+        coords = {"plant": BlockCoordinates(red.plant, lift_p, decoupled=1, scale=scale),
                   "commander": BlockCoordinates(red.commander, np.eye(n_c))}
         s = oc.slices
         ns = config.n_survivors
@@ -127,6 +154,8 @@ def _blocks_hook(config: SearchRescueConfig, op, eq):
                                                                                            s["x_p"].stop)],
                   "bounds": "plant block", "method": "proved Hessian bound of the cohesion on the ring "
                   "(cohesion_hessian_bound)", "hessian_bound": H, "min_distance": s_min}
+        if scale is not None:
+            region["coordinate_scale"] = scale[0]      # |x_p| <= |xi_p| / c
         c_star = float(op.S[-1])
 
         def complete(q, params):
@@ -144,7 +173,7 @@ def _blocks_hook(config: SearchRescueConfig, op, eq):
 
 def search_and_rescue_problem(config: SearchRescueConfig | None = None, *, manifold_kind: str = "forced",
                               mode: str = "design", params=None, taus=None, region_radius: float | None = None,
-                              hooks: bool = True):
+                              hooks: bool = True, radial: str = "mean"):
     """The example's loop and its :class:`~hai_analysis.certify.CertificationProblem`.
 
     Parameters
@@ -160,11 +189,22 @@ def search_and_rescue_problem(config: SearchRescueConfig | None = None, *, manif
         ``{"plant": tau_p, "commander": tau_c}`` to certify exactly.
     region_radius : float, optional
         ``r`` of the region: ``|x_p|_2 <= r`` (km) with hooks, the box
-        ``|q_k| <= r`` of the kept offsets without; default ``REGION_RADIUS``
-        (0.1) with hooks, ``DENSE_REGION_RADIUS`` (0.001) without.
+        ``|q_k| <= r`` of the kept offsets without; default with hooks
+        :func:`default_region_radius` (``REGION_RADIUS``, 0.1, up to about 45
+        agents; smaller where that would let neighbours coincide),
+        ``DENSE_REGION_RADIUS`` (0.001) without.
     hooks : bool
         Use the symmetry reduction and the proved cohesion bound (``False``:
         the general pipeline's dense blocks with interval bounds).
+    radial : {"mean", "unit"}
+        Units of the reduced plant's offsets (with hooks): ``"mean"`` (default)
+        the mean radial offset of an agent and ``|x_perp| / sqrt(n_a)``, in km
+        whatever the swarm's size; ``"unit"`` the projections on unit vectors
+        of the whole ``2 n_a``-dimensional offset (the coordinates before this
+        option; certificates without the option were made in them).  The
+        loop is the same; the small-gain bound is not: in unit coordinates
+        the commander's coupling into ``rho`` grows as ``sqrt(n_a)`` and
+        ``c_p c_c`` with ``n_a`` (see :data:`RADIAL_UNITS`).
 
     Returns
     -------
@@ -173,14 +213,18 @@ def search_and_rescue_problem(config: SearchRescueConfig | None = None, *, manif
     """
     if manifold_kind not in MANIFOLDS:
         raise ParameterError(f"manifold must be one of {MANIFOLDS}; got {manifold_kind!r}")
+    if radial not in RADIAL_UNITS:
+        raise ParameterError(f"radial must be one of {RADIAL_UNITS}; got {radial!r}")
     cfg = config or SearchRescueConfig()
     loop = search_and_rescue(cfg)
     p = loop.param_values(params)
     eq = commander_equilibrium(loop, dict(zip(loop.params.names, p)))
     op = manifold(loop, cfg, manifold_kind, p, eq)
     if region_radius is None:
-        region_radius = REGION_RADIUS if hooks else DENSE_REGION_RADIUS
+        region_radius = default_region_radius(cfg, eq[2]) if hooks else DENSE_REGION_RADIUS
     options = {"manifold": manifold_kind, "hooks": bool(hooks), "region_radius": float(region_radius)}
+    if hooks:
+        options["radial"] = radial
     ns = cfg.n_survivors
 
     def rows(oc):
@@ -192,7 +236,7 @@ def search_and_rescue_problem(config: SearchRescueConfig | None = None, *, manif
     fixed = () if hooks else tuple(f"w_p[{k}]" for k in range(ns))
     problem = CertificationProblem(
         operating_point=op, region_radius=region_radius, mode=mode, taus=taus,
-        blocks=_blocks_hook(cfg, op, eq) if hooks else None, state_rows=rows if hooks else None, fixed=fixed,
+        blocks=_blocks_hook(cfg, op, eq, radial) if hooks else None, state_rows=rows if hooks else None, fixed=fixed,
         label=op.label + ("" if hooks else ", on S1 = 0"),
         model=_record(cfg, loop, p, options), params=dict(zip(loop.params.names, p)),
         extras={"residual_bound": residual_ultimate_bound(loop, cfg, p), "controller": cfg.controller,

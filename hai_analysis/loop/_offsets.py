@@ -185,9 +185,11 @@ def offset_coordinates(loop: ClosedLoop, op: OperatingPoint) -> OffsetCoordinate
     fz = loop.functions["flow"](t, z_of_q, p)
     dz = {k: fz[s] for k, s in sl.items()}
     Xs_dot = ca.jacobian(Xs_expr, t) if isinstance(op.X, ca.Function) else ca.DM.zeros(n["X"])
-    X_sym = ca.SX.sym("X", n["X"])
-    dha = ca.Function("dh_a", [X_sym, p], [ca.jacobian(loop.dynamics.h_a(X_sym, P_), X_sym)])
-    Ya_dot = ca.mtimes(dha(X, p), dz["X"])                            # dh_a/dX · f_a
+    X_sym, V_sym = ca.SX.sym("X", n["X"]), ca.SX.sym("V", n["X"])
+    # dh_a/dX · f_a as one forward directional derivative: the whole Jacobian of a swarm's
+    # n_a^2 cohesion terms (2 n_a columns) is not needed, and at 1,000 agents it took 47 s and 5 GB
+    dha = ca.Function("dh_a_times", [X_sym, V_sym, p], [ca.jtimes(loop.dynamics.h_a(X_sym, P_), X_sym, V_sym)])
+    Ya_dot = dha(X, dz["X"], p)                                       # dh_a/dX · f_a
     S_sym, T_sym = ca.SX.sym("S", n["S"]), ca.SX.sym("T", n["T"])
     Yc_expr = loop.trust.h_c(loop.status.h_s(S_sym, P_), T_sym, P_)
     dYc_dS, dYc_dT = ca.jacobian(Yc_expr, S_sym), ca.jacobian(Yc_expr, T_sym)

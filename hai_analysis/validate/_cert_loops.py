@@ -18,7 +18,7 @@ import numpy as np
 
 from .._errors import CertificateError, ParameterError
 from ..blocks import TriggerRule
-from ..certify import CertificateLyapunov, CertifySettings, problem_blocks
+from ..certify import BlockCoordinates, CertificateLyapunov, CertifySettings, problem_blocks
 
 __all__ = ["CertificateContext", "context_for", "certificate_triggers", "periodic_rules", "PERIODIC_V"]
 
@@ -46,15 +46,11 @@ def _signal_of(oc, op, index: int, s):
 def _form(rec: dict, y):
     """``xi' Gamma xi`` with the reduced ``xi`` of a block (decoupled state = isotropic remainder)."""
     G = np.asarray(rec["trigger"], float)
-    c = rec["coordinates"]
-    L = ca.DM(np.asarray(c["lift"], float))
-    r = ca.mtimes(L.T, y)
-    dec = c.get("decoupled")
-    if dec is None:
+    coords = BlockCoordinates.from_dict(rec["coordinates"])
+    if coords.decoupled is None and coords.scale is None:
+        r = ca.mtimes(ca.DM(np.asarray(coords.lift, float)).T, y)
         return ca.bilin(ca.DM(G), r, r)
-    parts = [r[k] for k in range(r.numel())]
-    parts.insert(dec, ca.sqrt(ca.sumsqr(y - ca.mtimes(L, r)) + 1e-300))
-    xi = ca.vertcat(*parts)
+    xi = coords.xi_sym(y)
     return ca.bilin(ca.DM(G), xi, xi)
 
 
