@@ -76,7 +76,8 @@ def test_rescaling_is_the_same_system_in_other_units():
     D = np.diag(np.r_[dp, dc])
     np.testing.assert_allclose(Ms, D @ M @ np.linalg.inv(D), rtol=UNITS_TOL, atol=UNITS_TOL)
     xi = np.random.default_rng(1).normal(size=5)
-    for u, us, d in ((p.uncertain[0], ps.uncertain[0], np.r_[dp, dc]), (c.uncertain[0], cs.uncertain[0], np.r_[dc, dp])):
+    pairs = ((p.uncertain[0], ps.uncertain[0], np.r_[dp, dc]), (c.uncertain[0], cs.uncertain[0], np.r_[dc, dp]))
+    for u, us, d in pairs:
         np.testing.assert_allclose(us.G @ (d * xi), u.G @ xi, rtol=UNITS_TOL)
     np.testing.assert_allclose(ps.uncertain[0].E, dp[:, None] * p.uncertain[0].E, rtol=UNITS_TOL)
     assert ps.J is p.J and cs.J is c.J

@@ -188,6 +188,46 @@ def test_a_forced_oscillator_is_the_closed_form():
     assert np.max(np.abs(back - x0)) <= CLOSED_FORM_TOL * 10
 
 
+def test_point_flows_by_taylor_steps_match_the_exponential():
+    """From a chunk's start (nearest grid state + a Taylor step), short steps (Taylor from x) and long ones
+    (the exponential): each within 1e-13 relative of scipy's expm of the augmented matrix."""
+    from hai_analysis.simulate import _exact
+
+    w, v, a = 2.0, 3.0, 0.7
+    system = _system(lambda t, x, p: ca.vertcat(x[1] + 0.3, -p[0] ** 2 * x[0] - 0.2 * x[1] + a * ca.sin(v * t)))
+    affine, _ = affine_flow(system)
+    flow = ExactFlow(affine, np.arange(1, 101) / 100)
+    p, t0, x0, h = np.array([w]), 0.7, np.array([0.4, -1.1]), 1.0
+    M = affine.augmented(p)
+    omega, phi = affine.forcing(p)
+
+    def reference(t, s, x):
+        y = np.r_[x, _exact.exosystem_state(t, omega, phi), 1.0]
+        return (scipy.linalg.expm(s * M) @ y)[:2]
+
+    flow.chunk(t0, h, x0, p)
+    calls = {"taylor": 0}
+    taylor = flow._taylor
+
+    def counted(*args):
+        calls["taylor"] += 1
+        return taylor(*args)
+
+    flow._taylor = counted
+    rng = np.random.default_rng(2)
+    for s in np.r_[rng.uniform(0, h, 20), h, 1e-9]:              # inside the chunk, from its start
+        got = flow.point(t0, s, x0, p)
+        assert np.max(np.abs(got - reference(t0, s, x0))) <= 1e-13 * max(1.0, np.max(np.abs(got)))
+    assert calls["taylor"] == 22
+    for s in (1e-3, -2e-3):                                           # short steps from anywhere
+        got = flow.point(3.1, s, x0, p)
+        assert np.max(np.abs(got - reference(3.1, s, x0))) <= 1e-13 * max(1.0, np.max(np.abs(got)))
+    assert calls["taylor"] == 24
+    got = flow.point(3.1, 2.5, x0, p)                                  # long: the exponential
+    assert calls["taylor"] == 24
+    assert np.max(np.abs(got - reference(3.1, 2.5, x0))) <= 1e-13 * max(1.0, np.max(np.abs(got)))
+
+
 def test_shared_sinusoids_are_one_pair():
     """sin(p t) in two rows and its derivative p cos(p t) share one pair; sin(2 t) is another."""
     rate = lambda t, x, p: ca.vertcat(x[1] + ca.sin(p[0] * t), -x[0] + p[0] * ca.cos(p[0] * t)  # noqa: E731

@@ -90,7 +90,8 @@ class BlockLyapunov:
         rs = r * ca.DM(s[lin]) if self.coords.scale is not None else r
         V = ca.bilin(Pe[lin, lin], rs, rs)
         if dec is not None:
-            V = V + Pe[dec, dec] * (s[dec] ** 2 if self.coords.scale is not None else 1.0) * ca.sumsqr(y - ca.mtimes(L, r))
+            weight = s[dec] ** 2 if self.coords.scale is not None else 1.0
+            V = V + Pe[dec, dec] * weight * ca.sumsqr(y - ca.mtimes(L, r))
         return V
 
 

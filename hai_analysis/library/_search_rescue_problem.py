@@ -45,7 +45,8 @@ from ._search_rescue_manifold import (MANIFOLDS, cohesion_hessian_bound, formati
 from ._search_rescue_params import SearchRescueConfig
 from ._swarm_terms import LEGACY_ASSEMBLY
 
-__all__ = ["search_and_rescue_problem", "default_region_radius", "RADIAL_UNITS", "LEGACY_RADIAL", "REGION_RADIUS", "REGION_SPACING_FRACTION", "DENSE_REGION_RADIUS", "PARALLEL_TOL", "config_from_record"]
+__all__ = ["search_and_rescue_problem", "default_region_radius", "RADIAL_UNITS", "LEGACY_RADIAL", "REGION_RADIUS",
+           "REGION_SPACING_FRACTION", "DENSE_REGION_RADIUS", "PARALLEL_TOL", "config_from_record"]
 
 #: Radius (km, Euclidean norm of x_p) of the region on which the cohesion bounds are used.
 REGION_RADIUS = 0.1

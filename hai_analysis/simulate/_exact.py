@@ -16,7 +16,10 @@ so the simulator's two flow primitives need no integrator: the chunk
 (states at ``t + h * grid``) applies the propagators ``expm(h g_k M)`` of
 the grid points ``g_k`` to the chunk's start point (each computed directly,
 not by repeated multiplication, so the error stays at rounding level), and
-the point flow of event location applies ``expm(tau M)``.
+the point flow of event location applies ``expm(tau M)``: as the nearest
+grid state of the chunk it starts from and a Taylor series of the rest (a
+few matrix-vector products, :data:`TAYLOR_MAX_NORM`), or, from elsewhere,
+the series for a short step and the exponential for a long one.
 
 :func:`affine_flow` decides once per system, symbolically, whether its flow
 qualifies: the flow is expanded to an SX graph (an MX graph that cannot be
@@ -49,7 +52,8 @@ import numpy as np
 from ._forcing import split_sinusoids
 from ._system import HybridSystem
 
-__all__ = ["EXACT_AUTO_MAX_DIMENSION", "AffineFlow", "ExactFlow", "affine_flow", "exosystem_state", "expm", "PROPAGATOR_CACHE"]
+__all__ = ["EXACT_AUTO_MAX_DIMENSION", "AffineFlow", "ExactFlow", "affine_flow", "exosystem_state", "expm",
+           "PROPAGATOR_CACHE", "TAYLOR_MAX_NORM"]
 
 #: Propagator sets kept by one :class:`ExactFlow` (least recently used dropped first); twice the
 #: largest batch block, so that a batch of missions with different matrices does not thrash.
@@ -59,6 +63,13 @@ PROPAGATOR_CACHE = 128
 #: sparse flows of swarms) about linearly: on one search-and-rescue mission (``benchmarks/exact_flow.py``)
 #: the exact path is on par at 52 rows (10 agents) and slower at 112 (40 agents).
 EXACT_AUTO_MAX_DIMENSION = 64
+#: Largest ``|s| ||M||_1`` for which a point flow sums the Taylor series of ``expm(s M) y`` on the
+#: vector (terms until they fall below unit roundoff) instead of forming the exponential.
+TAYLOR_MAX_NORM = 2.0
+#: Most Taylor terms (a series that has not converged by then falls back to the exponential).
+TAYLOR_MAX_TERMS = 40
+#: Chunks whose grid states are kept for point flows that start at their start point.
+CHUNK_BASES = 64
 #: Point propagators kept (event location asks for a new ``tau`` almost every time).
 POINT_CACHE = 16
 #: Operations whose derivative is zero but which are not constant: piecewise constant in the
@@ -295,6 +306,10 @@ class ExactFlow:
         # grid propagators (reused by every chunk of the same length) and point propagators (mostly
         # used once, by event location) are kept apart, so that the latter never evict the former
         self._props: dict[str, OrderedDict] = {"grid": OrderedDict(), "point": OrderedDict()}
+        # the grid states of recent chunks, by (p, start time, start state): event location flows from a
+        # chunk's start to a point inside it, which is a short Taylor step from the nearest grid state
+        self._bases: OrderedDict[tuple, tuple[float, np.ndarray]] = OrderedDict()
+        self._grid0 = np.concatenate([[0.0], self._grid])
 
     def _lru(self, cache: OrderedDict, key, make, size: int):
         value = cache.get(key)
@@ -311,6 +326,9 @@ class ExactFlow:
         p = np.ascontiguousarray(p, dtype=float)
         return self._lru(self._m, p.tobytes(), lambda: (self._affine.augmented(p), *self._affine.forcing(p)),
                          self._size)
+
+    def _norm1(self, m: np.ndarray) -> float:
+        return float(np.abs(m).sum(axis=0).max(initial=0.0))
 
     def _propagators(self, m: np.ndarray, times: np.ndarray, tag: str) -> tuple[np.ndarray, np.ndarray]:
         """``(Phi[k], gamma[k])``: the first ``n_x`` rows of ``expm(times[k] M)``, split off its last column."""
@@ -338,11 +356,51 @@ class ExactFlow:
         prop, gamma = self._propagators(m, float(h) * self._grid, "grid")
         y = self._start(t, x, omega, phi)
         with np.errstate(over="ignore", invalid="ignore"):
-            return (prop.reshape(-1, y.size) @ y).reshape(-1, self._n) + gamma
+            xs = (prop.reshape(-1, y.size) @ y).reshape(-1, self._n) + gamma
+        key = (np.ascontiguousarray(p, dtype=float).tobytes(), float(t), np.ascontiguousarray(x, dtype=float).tobytes())
+        self._lru(self._bases, key, lambda: (float(h), xs), CHUNK_BASES)
+        return xs
+
+    def _taylor(self, m: np.ndarray, s: float, x: np.ndarray, t: float, omega, phi) -> np.ndarray | None:
+        """``[expm(s M) [x; z(t); 1]]_x`` by the Taylor series on the vector (``None``: did not converge)."""
+        v = np.concatenate([self._start(t, x, omega, phi), [1.0]])
+        acc = v.copy()
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(1, TAYLOR_MAX_TERMS + 1):
+                v = (s / k) * (m @ v)
+                acc += v
+                size = np.abs(acc).max()
+                if not np.isfinite(size):
+                    return acc[: self._n]
+                if np.abs(v).max() <= np.finfo(float).eps * 0.25 * size:
+                    return acc[: self._n]
+        return None
 
     def point(self, t: float, tau: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """The state at ``t + tau`` (``tau`` may be negative) from ``x`` at ``t``."""
+        """The state at ``t + tau`` (``tau`` may be negative) from ``x`` at ``t``.
+
+        From the start of a recent chunk to a point inside it, a Taylor step of at most half a grid
+        spacing from the nearest grid state; a short step anywhere, a Taylor step from ``x``;
+        otherwise the exponential ``expm(tau M)``.
+        """
         m, omega, phi = self._matrix(p)
-        prop, gamma = self._propagators(m, np.array([float(tau)]), "point")
+        tau = float(tau)
+        norm = self._norm1(m)
+        key = (np.ascontiguousarray(p, dtype=float).tobytes(), float(t), np.ascontiguousarray(x, dtype=float).tobytes())
+        base = self._bases.get(key)
+        if base is not None and 0.0 < tau <= base[0]:
+            h, xs = base
+            k = int(np.argmin(np.abs(self._grid0 * h - tau)))
+            step = tau - self._grid0[k] * h
+            if abs(step) * norm <= TAYLOR_MAX_NORM:
+                xk = x if k == 0 else xs[k - 1]
+                out = self._taylor(m, step, xk, t + self._grid0[k] * h, omega, phi)
+                if out is not None:
+                    return out
+        if abs(tau) * norm <= TAYLOR_MAX_NORM:
+            out = self._taylor(m, tau, x, t, omega, phi)
+            if out is not None:
+                return out
+        prop, gamma = self._propagators(m, np.array([tau]), "point")
         with np.errstate(over="ignore", invalid="ignore"):
             return prop[0] @ self._start(t, x, omega, phi) + gamma[0]
