@@ -155,7 +155,8 @@ def margin_of(name: str, M: np.ndarray, rel: float = LMI_SAFETY_REL) -> Margin:
     ``1/rel`` although they are well conditioned in balanced coordinates.  No absolute floor: scaling
     ``M`` by any ``c > 0`` does not change the outcome.  A non-finite ``M`` gives ``value = -inf``.
     """
-    S = 0.5 * (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T)
+    M = np.asarray(M, dtype=float)
+    S = 0.5 * M + 0.5 * M.T                 # (not 0.5 (M + M'): that overflows for entries near 1e308)
     if S.size == 0:
         return Margin(name, 0.0, 0.0)
     if not np.all(np.isfinite(S)):

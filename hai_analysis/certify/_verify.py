@@ -83,7 +83,8 @@ def _closed_form_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
     P = np.array(cert.lyapunov["P"], dtype=float)
     checks = _pd_checks("P > 0", P, to_fractions(P))
     n, m = acl.shape[0], be.shape[1]
-    brl = np.block([[acl.T @ P + P @ acl + ch.T @ ch, P @ be], [be.T @ P, -gamma**2 * np.eye(m)]])
+    with np.errstate(over="ignore", invalid="ignore"):   # a huge stored entry overflows: the checks then fail
+        brl = np.block([[acl.T @ P + P @ acl + ch.T @ ch, P @ be], [be.T @ P, -gamma**2 * np.eye(m)]])
     exact = None
     if n + m <= RATIONAL_MAX_DIM:
         Af, Bf, Cf, Pf = (to_fractions(M) for M in (acl, be, ch, P))
