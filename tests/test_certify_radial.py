@@ -159,3 +159,18 @@ def test_an_edited_scale_is_rejected(mean_certificate):
     blocks = {**mean_certificate.blocks, "plant": plant}
     report = verify_builtin(dataclasses.replace(mean_certificate, blocks=blocks))
     assert not report.accepted and "plant: blocks match the model" in report.message()
+
+
+def test_the_cli_option_selects_the_unit_coordinates(tmp_path):
+    """--option radial=unit reproduces the certificate of the unit coordinates (0.620 s), recorded as such."""
+    from click.testing import CliRunner
+
+    from hai_analysis.cli import main
+
+    out = tmp_path / "unit.json"
+    res = CliRunner().invoke(main, ["certify", "search_and_rescue", "--option", "radial=unit", "--no-front",
+                                    "--quiet", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    cert = SmallGainCertificate.load(out)
+    assert cert.model["options"]["radial"] == "unit" and "scale" not in cert.blocks["plant"]["coordinates"]
+    assert cert.taus["plant"] == pytest.approx(0.620, abs=2e-3)

@@ -97,6 +97,8 @@ def test_boundary_and_sweep(runner, tmp_path):
     (["certify", "tabuada2007", "--tau-c", "0.2"], "give both"),
     (["certify", "linear_hai", "--option", "manifold=forced"], "no certify option"),
     (["certify", "linear_hai", "--region-radius", "-1"], "positive"),
+    (["certify", "search_and_rescue", "--option", "radial=bogus", "--no-front"],
+     "radial must be one of ('mean', 'unit'); got 'bogus'"),
     (["simulate", "--model", "tabuada2007", "--tau-c", "0.2", "--out", "never"], "no commander sampler"),
 ])
 def test_bad_input_names_the_problem(runner, args, message):
