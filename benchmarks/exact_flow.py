@@ -9,8 +9,8 @@ call of each, so that both sides see the same machine load:
   ``Simulator.run_batch``;
 * the paper's search-and-rescue loop (:func:`hai_analysis.library.search_and_rescue`), whose flow
   qualifies with sinusoidal forcing (the moving formation centre as a linear exosystem): mission A
-  at ``tau = 1`` for 40 s, with the paper's 10 agents (augmented matrix of 52 rows, within
-  ``EXACT_AUTO_MAX_DIMENSION``) and with 40 agents (112 rows, above it: the row that sets the limit).
+  at ``tau = 1`` for 40 s, with the paper's 10 agents (augmented matrix of 52 rows) and with 40 agents
+  (112 rows); both above ``EXACT_AUTO_MAX_DIMENSION`` (48), which the batch cost sets (see its comment).
 
 Medians of wall time and the per-pair ratio ``integrate / exact`` are written to
 ``benchmarks/exact_flow.md``, with the largest jump-time difference between the two paths.
@@ -95,8 +95,9 @@ def main() -> int:
         "",
         "`flow_solver=\"integrate\"` (CVODES, default tolerances) vs the exact path (matrix exponentials; the",
         "search-and-rescue loop's moving centre as a linear exosystem).  Interleaved pairs in one process",
-        "after one warm-up call each; medians of wall time.  The last column sets `EXACT_AUTO_MAX_DIMENSION`:",
-        "the exact path's cost grows as the cube of the augmented matrix, so `\"auto\"` integrates above 64 rows.",
+        "after one warm-up call each; medians of wall time.  `\"auto\"` integrates above 48 rows",
+        "(`EXACT_AUTO_MAX_DIMENSION`): the exact path's cost grows as the cube of the augmented matrix, and a",
+        "batch of members with different matrices thrashes its propagator cache.",
         "",
         "| run | pairs | integrate [ms] | exact [ms] | speed-up (median of integrate / exact per pair) |",
         "|---|---|---|---|---|",

@@ -20,7 +20,7 @@ from hai_analysis.library import (LinearHAIConfig, classical_etc_loop, linear_ha
                                   search_and_rescue, tabuada_initial_state, tabuada_loop)
 from hai_analysis.simulate import (HybridSystem, HybridTrajectory, JumpComponent, SimulationSettings, Simulator,
                                    TerminationCause, simulate)
-from hai_analysis.simulate._exact import ExactFlow, affine_flow, expm
+from hai_analysis.simulate._exact import EXACT_AUTO_MAX_DIMENSION, ExactFlow, affine_flow, expm
 
 #: Jump times of the two paths agree to this (s).
 TIME_TOL = 1e-9
@@ -134,8 +134,9 @@ def test_the_paper_example_qualifies_with_its_centre_as_an_exosystem(paper_syste
     expected = [paper_system.param_values[names.index(n)] for n in ("omega_1", "omega_2")]
     np.testing.assert_array_equal(np.sort(omega), np.sort(expected))
     np.testing.assert_array_equal(phi, [0.0, 0.0])
-    sim = Simulator(paper_system)
-    assert sim.settings.flow_solver == "auto" and sim.flow_solver == "exact"
+    assert affine.dimension > EXACT_AUTO_MAX_DIMENSION           # "auto" integrates it (batches, see the limit)
+    assert Simulator(paper_system).flow_solver == "integrated"
+    assert Simulator(paper_system, EXACT).flow_solver == "exact"
 
 
 #: The paper's missions against CVODES at this tolerance (tighter than its default, so that
@@ -143,14 +144,36 @@ def test_the_paper_example_qualifies_with_its_centre_as_an_exosystem(paper_syste
 PAPER_RTOL = 1e-13
 
 
+def _shifted_states_agree(system, params, a, b):
+    """States at the jumps of ``a`` against those of ``b`` moved by their own rate to ``a``'s jump times.
+
+    Some of the example's samples are ill-conditioned (a 1e-15 relative change of the flow moves the
+    jump time of M^A's sample 36 at tau = 1 by 1e-10 s); at the jump times both arcs lie on the same
+    trajectory, so the state there agrees once the time shift is carried by the flow, ``x + f dt``.
+    """
+    p = system.param_values.copy()
+    for name, value in params.items():
+        p[system.param_names.index(name)] = value
+    dt = a.sample_t - b.sample_t
+    worst = 0.0
+    for xa, xb in ((a.sample_x_before, b.sample_x_before), (a.sample_x_after, b.sample_x_after)):
+        rate = np.array([np.asarray(system.flow(t, x, p)).ravel() for t, x in zip(b.sample_t, xb)])
+        moved = xb + rate * dt[:, None]
+        worst = max(worst, float(np.max(np.abs(xa - moved) / np.maximum(np.abs(moved), 1.0))))
+    return worst
+
+
 @pytest.mark.parametrize("order", [(0, 1), (1, 0)])
 @pytest.mark.parametrize("mission, tau", [("A", 1.0), ("A", 0.1), ("B", 1.0), ("B", 0.1), ("C", 1.0)])
 def test_the_paper_missions_agree_with_the_integrator(paper_system, order, mission, tau):
-    """Each mission, both jump orders: same samples, jump times and states within 1e-9 (TIME_TOL, STATE_TOL).
+    """Each mission, both jump orders: the same samples, jump times within TIME_TOL (1e-9 s) and the states
+    at the jumps within STATE_TOL (1e-9 relative) once the jump-time shift is carried by the flow.
 
-    Not M^C at tau = 0.1: its last sample (t = 35.46 s) is a grazing guard crossing, where the two paths'
-    jump times differ by 9.3e-10 s however tight CVODES is (rtol 1e-12 to 1e-15; every other sample within
-    4e-11 s), and the states there by 1.9e-9 relative, that time shift times the rate.
+    Unshifted, the states differ by up to 2.6e-9 at two ill-conditioned samples (M^A at tau = 1, sample
+    36: jump times 2.3e-10 s apart, the agent moving at 5.8 km/s; M^C at tau = 0.1, its last sample, a
+    grazing crossing whose jump time differs by 0.9e-9 to 1.3e-9 s at every CVODES rtol from 1e-12 to
+    1e-15 and between two roundings of the propagators); every other sample agrees within 4e-11 s.  So
+    M^C at tau = 0.1 is not in this test: its jump time there is set by the crossing's conditioning.
     """
     from hai_analysis.library import mission_initial_state
 
@@ -161,7 +184,11 @@ def test_the_paper_missions_agree_with_the_integrator(paper_system, order, missi
     integrated = simulate(system, x0, 40.0, params=params,
                           settings=SimulationSettings(flow_solver="integrate", rtol=PAPER_RTOL, atol=PAPER_RTOL))
     assert exact.n_jumps >= 38
-    _assert_arcs_agree(exact, integrated)
+    assert exact.flow_solver == "exact" and integrated.flow_solver == "integrated"
+    assert exact.termination is integrated.termination is TerminationCause.END_OF_HORIZON
+    np.testing.assert_array_equal(exact.sample_component, integrated.sample_component)
+    assert np.max(np.abs(exact.sample_t - integrated.sample_t)) <= TIME_TOL
+    assert _shifted_states_agree(system, params, exact, integrated) <= STATE_TOL
 
 
 def test_a_forced_oscillator_is_the_closed_form():
@@ -302,7 +329,6 @@ def test_the_forced_affine_matrix_is_the_flow_and_the_exosystem():
 def test_auto_integrates_above_the_dimension_limit():
     """40 agents: M has 112 rows > EXACT_AUTO_MAX_DIMENSION, so "auto" integrates; "exact" still may."""
     from hai_analysis.library import SearchRescueConfig
-    from hai_analysis.simulate._exact import EXACT_AUTO_MAX_DIMENSION
 
     system = search_and_rescue(SearchRescueConfig(n_agents=40)).hybrid
     assert affine_flow(system)[0].dimension > EXACT_AUTO_MAX_DIMENSION

@@ -14,8 +14,9 @@ same with the exosystem ``z' = W z`` appended to the state:
 
 so the simulator's two flow primitives need no integrator: the chunk
 (states at ``t + h * grid``) applies the propagators ``expm(h g_k M)`` of
-the grid points ``g_k`` to the chunk's start point (each computed directly,
-not by repeated multiplication, so the error stays at rounding level), and
+the grid points ``g_k`` to the chunk's start point (on a uniform grid the
+powers of one step's propagator, from its squares by the binary digits of
+``k``, so the error stays within ``log2(k)`` roundings), and
 the point flow of event location applies ``expm(tau M)``: as the nearest
 grid state of the chunk it starts from and a Taylor series of the rest (a
 few matrix-vector products, :data:`TAYLOR_MAX_NORM`), or, from elsewhere,
@@ -59,15 +60,21 @@ __all__ = ["EXACT_AUTO_MAX_DIMENSION", "AffineFlow", "ExactFlow", "affine_flow",
 #: largest batch block, so that a batch of missions with different matrices does not thrash.
 PROPAGATOR_CACHE = 128
 #: Largest augmented matrix ``M`` (states, exosystem states and 1) for which ``flow_solver="auto"``
-#: takes the exact path: its cost grows as the cube of the dimension and the integrator's (on the
-#: sparse flows of swarms) about linearly: on one search-and-rescue mission (``benchmarks/exact_flow.py``)
-#: the exact path is on par at 52 rows (10 agents) and slower at 112 (40 agents).
-EXACT_AUTO_MAX_DIMENSION = 64
+#: takes the exact path.  Its cost grows as the cube of the dimension and the integrator's (on the
+#: sparse flows of swarms) about linearly; and a batch keeps each member's grid propagators (N x n x m
+#: floats, 2 MB at 52 rows): the paper's example (52 rows) is 1.04x faster exact for one mission but a
+#: batch of 1,000 seeded commanders took 363 s exact against 99 s integrated (the propagator cache
+#: thrashes), so ``"auto"`` integrates it and ``flow_solver="exact"`` forces it
+#: (``benchmarks/exact_flow.md``).
+EXACT_AUTO_MAX_DIMENSION = 48
 #: Largest ``|s| ||M||_1`` for which a point flow sums the Taylor series of ``expm(s M) y`` on the
 #: vector (terms until they fall below unit roundoff) instead of forming the exponential.
 TAYLOR_MAX_NORM = 2.0
 #: Most Taylor terms (a series that has not converged by then falls back to the exponential).
 TAYLOR_MAX_TERMS = 40
+#: Most Taylor substeps of a short point flow with ``|s| ||M||_1`` above TAYLOR_MAX_NORM (beyond: the
+#: exponential; each substep restarts the exosystem from ``z(t)`` evaluated directly).
+TAYLOR_MAX_SUBSTEPS = 4
 #: Chunks whose grid states are kept for point flows that start at their start point.
 CHUNK_BASES = 64
 #: Point propagators kept (event location asks for a new ``tau`` almost every time).
@@ -113,6 +120,28 @@ def _pade_uv(x: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
     u = x @ sum(b[2 * k + 1] * pk for k, pk in enumerate(powers))
     v = sum(b[2 * k] * pk for k, pk in enumerate(powers))
     return u, v
+
+
+def _uniform_rows(a: np.ndarray, count: int, rows: int) -> np.ndarray:
+    """The first ``rows`` rows of ``expm(k a)`` for ``k = 1..count`` (shape ``(count, rows, m)``).
+
+    ``E = expm(a)`` once, its squares ``E^(2^j)``, and each ``E^k`` as the product of the squares of
+    the binary digits of ``k``, taken from the left on the first ``rows`` rows: at most
+    ``log2(count)`` products per point, so the rounding error grows as ``log2(k)`` eps (a plain
+    ``E^k = E^(k-1) E`` grows as ``k`` eps and moved sensitive jump times of the example by 5e-10 s),
+    at a fraction of the cost of ``count`` exponentials.
+    """
+    squares = [expm(a)]
+    while (1 << len(squares)) <= count:
+        squares.append(squares[-1] @ squares[-1])
+    out = np.empty((count, rows, a.shape[0]))
+    for k in range(1, count + 1):
+        bits = [j for j in range(len(squares)) if k >> j & 1]
+        acc = squares[bits[-1]][:rows]
+        for j in reversed(bits[:-1]):
+            acc = acc @ squares[j]
+        out[k - 1] = acc
+    return out
 
 
 def expm(a: np.ndarray) -> np.ndarray:
@@ -340,8 +369,12 @@ class ExactFlow:
                 nan = np.full((times.size, n, n_y + 1), np.nan)
                 return nan[:, :, :-1], nan[:, :, -1]
             with np.errstate(over="ignore", invalid="ignore"):
-                e = expm(scaled)
-            return np.ascontiguousarray(e[:, :n, :-1]), np.ascontiguousarray(e[:, :n, -1])
+                step = times[0]
+                if times.size > 1 and np.allclose(times, step * np.arange(1, times.size + 1), rtol=1e-13, atol=0):
+                    e = _uniform_rows(step * m, times.size, n)
+                else:
+                    e = expm(scaled)[:, :n, :]
+            return np.ascontiguousarray(e[:, :, :-1]), np.ascontiguousarray(e[:, :, -1])
 
         size = self._size if tag == "grid" else POINT_CACHE
         return self._lru(self._props[tag], (m.tobytes(), times.tobytes()), make, size)
@@ -380,8 +413,8 @@ class ExactFlow:
         """The state at ``t + tau`` (``tau`` may be negative) from ``x`` at ``t``.
 
         From the start of a recent chunk to a point inside it, a Taylor step of at most half a grid
-        spacing from the nearest grid state; a short step anywhere, a Taylor step from ``x``;
-        otherwise the exponential ``expm(tau M)``.
+        spacing from the nearest grid state; a short step anywhere, at most
+        :data:`TAYLOR_MAX_SUBSTEPS` Taylor steps from ``x``; otherwise the exponential ``expm(tau M)``.
         """
         m, omega, phi = self._matrix(p)
         tau = float(tau)
@@ -397,8 +430,13 @@ class ExactFlow:
                 out = self._taylor(m, step, xk, t + self._grid0[k] * h, omega, phi)
                 if out is not None:
                     return out
-        if abs(tau) * norm <= TAYLOR_MAX_NORM:
-            out = self._taylor(m, tau, x, t, omega, phi)
+        substeps = max(1, int(np.ceil(abs(tau) * norm / TAYLOR_MAX_NORM)))
+        if substeps <= TAYLOR_MAX_SUBSTEPS and np.isfinite(norm):
+            out, s_k = x, tau / substeps
+            for j in range(substeps):
+                out = self._taylor(m, s_k, out, t + j * s_k, omega, phi)
+                if out is None:
+                    break
             if out is not None:
                 return out
         prop, gamma = self._propagators(m, np.array([tau]), "point")

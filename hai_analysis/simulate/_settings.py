@@ -97,7 +97,7 @@ class SimulationSettings:
         with constant or sinusoidal forcing (``x' = A(p) x + b(p) + B(p) z(t)``,
         ``z`` sines and cosines of ``w(p) t + phi(p)``, see
         :mod:`hai_analysis.simulate._exact`) and its augmented matrix has at
-        most ``EXACT_AUTO_MAX_DIMENSION`` (64) rows, by the integrator otherwise;
+        most ``EXACT_AUTO_MAX_DIMENSION`` (48) rows, by the integrator otherwise;
         ``"integrate"``: always by the integrator (``integrator``, ``rtol``,
         ... apply); ``"exact"``: always exactly, and a system that does not
         qualify raises :class:`~hai_analysis.ParameterError` naming why.  On
