@@ -24,6 +24,7 @@ from ._tight import tight_feasible, tight_tau
 from ._verify import Check, VerificationReport, verify
 from ._sg_certificate import SmallGainCertificate
 from ._two_block import LinearBlock, UncertainInput, best_block, small_gain, solve_block
+from ._rescale import rescale_blocks
 from ._problem import BlockContext, BlockCoordinates, BlockData, CertificationProblem, CertifySettings, equilibrium_of
 from ._dense import dense_blocks, problem_blocks
 from ._lyapunov import BlockLyapunov, CertificateLyapunov
@@ -51,5 +52,5 @@ __all__ = [
     "CERTIFICATE_KINDS", "load_certificate", "equilibrium_of", "dense_blocks", "problem_blocks", "BlockLyapunov",
     "CertificateLyapunov", "linear_loop_from", "linear_loop_of", "Reduction", "linearise", "manifold_defect",
     "TwoTimerLMI", "TwoTimerSystem", "TwoTimerCertificate", "TwoTimerLyapunov", "certify_two_timer",
-    "verify_two_timer",
+    "verify_two_timer", "rescale_blocks",
 ]

@@ -36,8 +36,8 @@ import casadi as ca
 import numpy as np
 
 from .._errors import ModelDefinitionError, ParameterError
-from ..certify import BlockCoordinates, BlockData, CertificationProblem, LinearBlock, UncertainInput, linearise
-from ..certify._rescale import rescale_blocks
+from ..certify import (BlockCoordinates, BlockData, CertificationProblem, LinearBlock, UncertainInput, linearise,
+                       rescale_blocks)
 from ._search_rescue import search_and_rescue
 from ._search_rescue_equilibrium import commander_equilibrium
 from ._search_rescue_manifold import (MANIFOLDS, cohesion_hessian_bound, formation_min_distance, manifold, reduction,
