@@ -138,7 +138,7 @@ def build_corpus(seed: int, n_scaled: int, quick: bool = False) -> list[Entry]:
 
 # --- one attempt, in a forked child ---------------------------------------------------------------------
 
-def _attempt(loop: LinearLoop, method: str, conn) -> None:
+def _attempt(loop: LinearLoop, method: str, conn, check: bool = True) -> None:
     out = {}
     try:
         t0 = time.perf_counter()
@@ -147,7 +147,7 @@ def _attempt(loop: LinearLoop, method: str, conn) -> None:
         out["status"] = cert.status.value
         out["reason"] = cert.reason
         out["tau_star"] = cert.tau_star if cert.certified else None
-        if cert.certified:
+        if cert.certified and check:
             t1 = time.perf_counter()
             rep = verify(cert, loop)
             out["verify_s"] = time.perf_counter() - t1
@@ -163,12 +163,12 @@ def _attempt(loop: LinearLoop, method: str, conn) -> None:
     conn.close()
 
 
-def run_attempt(loop: LinearLoop, method: str, timeout: float) -> dict:
-    """``certify_linear`` + ``verify`` in a forked child, killed after ``timeout`` seconds."""
+def run_attempt(loop: LinearLoop, method: str, timeout: float, check: bool = True) -> dict:
+    """``certify_linear`` (+ ``verify`` when ``check``) in a forked child, killed after ``timeout`` seconds."""
     ctx = mp.get_context("fork")
     recv, send = ctx.Pipe(duplex=False)
     t0 = time.perf_counter()
-    proc = ctx.Process(target=_attempt, args=(loop, method, send), daemon=True)
+    proc = ctx.Process(target=_attempt, args=(loop, method, send, check), daemon=True)
     proc.start()
     send.close()
     out = None

@@ -140,3 +140,63 @@ def test_stored_lifted_certificates_reverify(name):
 
         report = verify_builtin(load_certificate(root / "tabuada2007" / "lifted.json"))
         assert report.accepted, report.message()
+
+
+# --- the direct Clarabel assembly (_lifted_sdp.py) ----------------------------------------------------
+
+def test_assembled_cones_are_the_stated_lifted_lmis():
+    """b - A x, cone by cone, is svec of I - P and of every matrix of lifted_lmis at p_bar = 1 with the
+    Taylor terms times theta and the margin mu (random symmetric P and theta, not a solution: the assembly
+    is affine, so this pins every coefficient); the objective is -theta."""
+    from hai_analysis.certify._clarabel import svec_pairs
+    from hai_analysis.certify._lifted import balanced_data, cell_ends, lifted_cells, lifted_lmis
+    from hai_analysis.certify._lifted_sdp import LiftedSDP
+
+    loop = CLASSIC["zhang2001"]
+    A, Acl, _ = balanced_data(loop)
+    cells = lifted_cells(A, Acl, np.linspace(0.0, 1.1, 4))
+    eps, mu, n, theta = 0.03, 1e-4, loop.n_states, 0.37
+    sdp = LiftedSDP([e[1:] for e in cell_ends(cells, 0.0)], n, eps, mu)
+    rng = np.random.default_rng(3)
+    M = rng.normal(size=(n, n))
+    P = M + M.T
+    rows, cols, _ = svec_pairs(n)
+    x = np.concatenate([P[rows, cols], [theta]])
+    got_P, got_theta = sdp.unpack(x)
+    assert np.array_equal(got_P, P) and got_theta == theta
+    slack = sdp._b - sdp._A @ x
+    scaled = [type(c)(c.lo, c.hi, c.Psi, c.dPsi, theta * c.c2) for c in cells]   # theta times each Taylor term
+    want = [np.eye(n) - P] + [Mk for _, Mk in lifted_lmis(scaled, P, 1.0, eps, mu)]
+    pos = 0
+    for Mk in want:
+        r, c, w = svec_pairs(Mk.shape[0])
+        ref = Mk[r, c] * w
+        assert np.allclose(slack[pos:pos + ref.size], ref, rtol=1e-12, atol=1e-12)
+        pos += ref.size
+    assert pos == slack.size
+    assert np.array_equal(sdp._q, np.concatenate([np.zeros(x.size - 1), [-1.0]]))
+
+
+def test_refinement_splits_only_the_cells_whose_taylor_term_is_too_large():
+    """Cells of ratio >= 1 are kept; a cell of ratio r < 1 becomes ceil(sqrt(1.5 / r)) equal cells."""
+    from hai_analysis.certify._lifted import LIFTED_SPLIT_TARGET, Cell, _refine
+
+    z = np.zeros((1, 1))
+    cells = [Cell(0.0, 1.0, z, z, 1.0), Cell(1.0, 2.0, z, z, 1.0), Cell(2.0, 4.0, z, z, 1.0)]
+    edges = _refine(cells, np.array([2.0, 0.1, 1.0]))
+    k = int(np.ceil(np.sqrt(LIFTED_SPLIT_TARGET / 0.1)))
+    assert np.allclose(edges, np.concatenate([[0.0], np.linspace(1.0, 2.0, k + 1), [4.0]]))
+    assert np.allclose(_refine(cells, np.array([1.0, 1.0, 1.0])), [0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0])
+
+
+def test_lifted_tries_the_top_of_the_bisection_first():
+    """When (1 - 2^-steps) tau_max certifies, that is the bisection's best value and one search suffices."""
+    from hai_analysis.certify._lifted import lifted_tau
+
+    loop = CLASSIC["zhang2001"]
+    exact = exact_periodic_limit(loop)
+    best, trace = lifted_tau(loop, exact, steps=6)
+    assert best is not None and len(trace) == 1 and best.tau == exact * (1 - 2.0 ** -6)
+    best, trace = lifted_tau(loop, 1.5 * exact, steps=4)     # the top (1.41 x exact) cannot certify
+    assert trace[0].status is not CertificateStatus.CERTIFIED and len(trace) == 5
+    assert best is not None and best.tau < exact

@@ -121,6 +121,7 @@ def test_reduction_drops_the_undriven_error_directions():
 
 def test_inaccurate_reduced_solve_retries_unreduced_and_never_certifies(monkeypatch):
     import hai_analysis.certify._tight_sdp as mod
+    from hai_analysis.certify._clarabel import RETRY_SETTINGS
 
     class Fake:
         calls = []
@@ -136,7 +137,36 @@ def test_inaccurate_reduced_solve_retries_unreduced_and_never_certifies(monkeypa
     monkeypatch.setattr(mod.clarabel, "DefaultSolver", Fake)
     s = tight_feasible(LOOP, 0.5)
     assert s.status.name == "SOLVER_INACCURATE" and s.P is None and "unreduced" in s.reason
-    assert len(Fake.calls) == 2 and Fake.calls[1] > Fake.calls[0]     # reduced, then the unreduced SDP
+    k = len(RETRY_SETTINGS)              # each formulation with every Clarabel setting of the retry list
+    assert len(Fake.calls) == 2 * k and len(set(Fake.calls[:k])) == 1 and Fake.calls[k] > Fake.calls[0]
+    assert "Clarabel attempts" in s.reason and "equilibrate_enable=False" in s.reason
+
+
+def test_a_retry_that_solves_is_used_and_rechecked(monkeypatch):
+    """Defaults end 'AlmostSolved'; the retry without equilibration solves: the tight method certifies, with
+    the margins recomputed as always (the retry changes the solver's path, never the claim)."""
+    import clarabel
+    import hai_analysis.certify._clarabel as mod
+
+    seen, real = [], clarabel.DefaultSolver
+
+    class Flaky:
+        def __init__(self, P, q, A, b, cones, settings):
+            seen.append(settings.equilibrate_enable)
+            self.inner = real(P, q, A, b, cones, settings)
+
+        def solve(self):
+            sol = self.inner.solve()
+            if seen[-1]:
+                class S:
+                    status, solve_time, x = "AlmostSolved", sol.solve_time, sol.x
+                return S()
+            return sol
+
+    monkeypatch.setattr(mod.clarabel, "DefaultSolver", Flaky)
+    s = tight_feasible(LOOP, 0.3)
+    assert s.status.name == "CERTIFIED" and seen[:2] == [True, False]
+    assert all(m.ok for m in s.margins) and len(s.margins) > 0
 
 
 def test_solver_exception_is_solver_error(monkeypatch):

@@ -35,8 +35,12 @@ derivative through ``d^k/dh^k phi_1(Ah) = int_0^1 (A theta)^k e^{A h theta} d th
 grid values and the growth ``e^{||A|| du}`` inside each cell (Frobenius norms, which bound the
 spectral ones); then, by the chain rule in ``s``,
 ``c_2 = 4 d_1 + 8 s^2 d_2 + 6 s d_1 + 4 s^3 d_2`` at the cell's upper end (``d_k`` the bounds above).
-Cells are refined where the bound is too loose (from a solution of the point LMIs) until the LMIs
-hold; ``tau`` is bisected below the exact periodic limit.  Everything is done in coordinates balanced
+The search maximises ``theta`` such that every cell LMI holds with its Taylor term times ``theta``
+and ``P <= I`` (:class:`~hai_analysis.certify._lifted_sdp.LiftedSDP`; the LMIs are homogeneous in
+``(P, p)``, so ``p = 1``): ``theta >= 1`` is a candidate, rechecked; otherwise every cell whose own ratio
+(slack over Taylor term) is below 1 is split, by the square root of that ratio (adaptive refinement: cells
+are added only where the bound is too loose), until the LMIs hold; ``tau`` is bisected below the exact
+periodic limit, its top value tried first.  Everything is done in coordinates balanced
 for ``A_cl`` (a diagonal similarity, stored): the claim does not depend on coordinates.
 """
 
@@ -45,14 +49,14 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 from scipy.linalg import expm
 
 from ._hinf import balance_diagonal
-from ._status import CertificateStatus, Margin, margin_of, solve_problem
+from ._lifted_sdp import LiftedSDP
+from ._status import CertificateStatus, Margin, margin_of
 
-__all__ = ["LiftedSolution", "cover", "lifted_cells", "lifted_lmis", "lifted_feasible", "lifted_tau", "lifted_margins",
+__all__ = ["LiftedSolution", "cover", "lifted_cells", "cell_ends", "lifted_lmis", "lifted_feasible", "lifted_tau", "lifted_margins",
            "balanced_data"]
 
 #: Cells of the first grid on [0, sqrt(tau)].
@@ -65,13 +69,15 @@ LIFTED_REFINE_ROUNDS = 8
 LIFTED_MAX_SPLIT = 32
 #: Bisection steps on tau in (0, periodic limit).
 LIFTED_BISECTION_STEPS = 10
+#: Once the top of the bisection has failed, it stops when ``hi - lo <= LIFTED_BISECTION_RTOL hi``: each
+#: failing step refines to more than LIFTED_MAX_CELLS cells (100-120 s on a 5-state corpus loop), and the
+#: last steps of ten would move tau* by less than this fraction.
+LIFTED_BISECTION_RTOL = 2.0 ** -6
 #: Every LMI holds with margin mu * p (relative to P <= p I): room for the rounding of expm.
 LIFTED_MARGIN_REL = 1e-7
-#: Relative margins (times p_bar) tried in turn for the point LMIs that guide the refinement: a guiding P
-#: whose point LMIs are nearly tight would ask for infinitely fine cells.
-LIFTED_GUIDE_MARGINS = (1e-2, 1e-3, 1e-4, 1e-5, LIFTED_MARGIN_REL)
-#: Weight of trace(P)/n beside p_bar in the objective (keeps P well conditioned and the solve accurate).
-LIFTED_TRACE_WEIGHT = 1e-3
+#: A cell whose ratio r (its slack over its Taylor term, at the max-theta solution) is below 1 is split into
+#: ceil(sqrt(LIFTED_SPLIT_TARGET / r)) cells: the Taylor term shrinks with the square of the width.
+LIFTED_SPLIT_TARGET = 1.5
 #: Certified decay rate eps of V at samples, as this fraction of the decay rate of A + BKC.
 LIFTED_DECAY_FRACTION = 1e-3
 
@@ -173,56 +179,66 @@ def _ends(cell: Cell):
     return [(cell.Psi + sg * w * d11, m * cell.Psi + sg * w * d12) for sg in (-1.0, 1.0)]
 
 
-def lifted_lmis(cells, P, p_bar, eps: float, mu: float = LIFTED_MARGIN_REL):
-    """The matrices ``-(N(m) -/+ w N'(m)) - ((w^2/2) c_2 p + mu p) I`` that must be positive (semi)definite.
-
-    ``P`` and ``p_bar`` may be numbers (numpy) or cvxpy expressions.
-    """
+def cell_ends(cells, mu: float = LIFTED_MARGIN_REL):
+    """``(name, K11, K12, c)`` for both ends of every cell: the LMI is ``-N - c p_bar I >= 0`` with
+    ``N = [[K11'P + P K11 + eps P, K12'P], [P K12, -P]]`` and ``c = (w^2/2) c_2 + mu``."""
     out = []
     for k, cell in enumerate(cells):
         w = 0.5 * (cell.hi - cell.lo)
-        shift = (0.5 * w * w * cell.c2 + mu) * p_bar * np.eye(2 * P.shape[0])
+        c = 0.5 * w * w * cell.c2 + mu
         for end, (K11, K12) in zip(("lower", "upper"), _ends(cell)):
-            top = K11.T @ P + P @ K11 + eps * P
-            off = K12.T @ P
-            N = cp.bmat([[top, off], [off.T, -P]]) if isinstance(P, cp.Expression) else np.block(
-                [[top, off], [off.T, -P]])
-            out.append((f"cell {k} [{cell.lo:.6g}, {cell.hi:.6g}] {end} end", -0.5 * (N + N.T) - shift))
+            out.append((f"cell {k} [{cell.lo:.6g}, {cell.hi:.6g}] {end} end", K11, K12, c))
     return out
 
 
-def _solve(A, Acl, cells, eps, bounds: bool, mu: float = LIFTED_MARGIN_REL):
-    """Solve the LMIs (``bounds=False``: point LMIs only, to guide the refinement).
-
-    A point solve that ends ``optimal_inaccurate`` still guides the refinement (it never becomes a
-    certificate); a bounded solve counts only when optimal, and its margins are then rechecked.
-    """
-    n = A.shape[0]
-    P, pb = cp.Variable((n, n), symmetric=True), cp.Variable()
-    use = cells if bounds else [Cell(c.lo, c.hi, c.Psi, c.dPsi, 0.0) for c in cells]
-    cons = [P >> np.eye(n), P << pb * np.eye(n)] + [M >> 0 for _, M in lifted_lmis(use, P, pb, eps, mu)]
-    # a small trace term makes the minimiser of p_bar unique (without it Clarabel often ends 'inaccurate')
-    out = solve_problem(cp.Problem(cp.Minimize(pb + LIFTED_TRACE_WEIGHT * cp.trace(P) / n), cons), "lifted")
-    usable = out.status is CertificateStatus.CERTIFIED or (
-        not bounds and out.cvxpy_status == "optimal_inaccurate")
-    if not usable or P.value is None or pb.value is None or not np.all(np.isfinite(P.value)):
-        return None, out
-    return (0.5 * (P.value + P.value.T), float(pb.value)), out
+def lifted_lmis(cells, P, p_bar, eps: float, mu: float = LIFTED_MARGIN_REL):
+    """``(name, M)``: the matrices ``-(N(m) -/+ w N'(m)) - ((w^2/2) c_2 p + mu p) I`` that must be positive
+    (semi)definite, for numbers ``P`` and ``p_bar`` (the SDP itself is :class:`~._lifted_sdp.LiftedSDP`)."""
+    out = []
+    eye = np.eye(2 * P.shape[0])
+    for name, K11, K12, c in cell_ends(cells, mu):
+        top = K11.T @ P + P @ K11 + eps * P
+        off = K12.T @ P
+        N = np.block([[top, off], [off.T, -P]])
+        out.append((name, -0.5 * (N + N.T) - c * p_bar * eye))
+    return out
 
 
-def _refine(A, Acl, cells, P, eps) -> np.ndarray:
-    """Edges with every cell split so that its Taylor term is at most half its point slack for ``P``."""
-    lam = float(np.linalg.eigvalsh(P)[-1])
+def _solve(cells, n: int, eps: float):
+    """Max-theta solve on ``cells`` (:class:`~._lifted_sdp.LiftedSDP`): ``(outcome, (P, theta) or None)``."""
+    sdp = LiftedSDP([e[1:] for e in cell_ends(cells, 0.0)], n, eps, LIFTED_MARGIN_REL)
+    return sdp.solve("lifted")
+
+
+def cell_ratios(cells, P, eps: float) -> np.ndarray:
+    """Per cell, ``(lambda_min(-N) - mu) / c`` at the worse end for ``p_bar = 1``: ``>= 1`` where the cell's
+    Taylor term is covered (``inf`` for a cell of zero width)."""
+    out = []
+    for k, cell in enumerate(cells):
+        w = 0.5 * (cell.hi - cell.lo)
+        c = 0.5 * w * w * cell.c2
+        worst = np.inf
+        for K11, K12 in _ends(cell):
+            top = K11.T @ P + P @ K11 + eps * P
+            off = K12.T @ P
+            N = np.block([[top, off], [off.T, -P]])
+            worst = min(worst, -float(np.linalg.eigvalsh(0.5 * (N + N.T))[-1]) - LIFTED_MARGIN_REL)
+        out.append(worst / c if c > 0 else np.inf)
+    return np.array(out)
+
+
+def _refine(cells, ratios) -> np.ndarray:
+    """Edges with every cell of ratio below 1 split into ``ceil(sqrt(LIFTED_SPLIT_TARGET / r))`` cells
+    (at most :data:`LIFTED_MAX_SPLIT`); every cell halved if that splits none."""
     new = [cells[0].lo]
-    for cell in cells:
-        m, w = 0.5 * (cell.lo + cell.hi), 0.5 * (cell.hi - cell.lo)
-        top = cell.Psi.T @ P + P @ cell.Psi + eps * P
-        off = m * cell.Psi.T @ P
-        slack = -float(np.linalg.eigvalsh(np.block([[top, off], [off.T, -P]]))[-1]) - LIFTED_MARGIN_REL * lam
-        need = np.sqrt(max(w * w * cell.c2 * lam / max(slack, 1e-300), 1.0))
-        k = int(min(LIFTED_MAX_SPLIT, np.ceil(need)))
+    for cell, r in zip(cells, ratios):
+        k = 1 if r >= 1.0 else int(min(LIFTED_MAX_SPLIT, np.ceil(np.sqrt(LIFTED_SPLIT_TARGET / max(r, 1e-300)))))
         new += list(np.linspace(cell.lo, cell.hi, k + 1)[1:])
-    return np.array(new)
+    edges = np.array(new)
+    if edges.size == len(cells) + 1:
+        old = np.array([cells[0].lo] + [c.hi for c in cells])
+        edges = np.sort(np.concatenate([old, 0.5 * (old[:-1] + old[1:])]))
+    return edges
 
 
 def lifted_margins(loop, P, p_bar, t, edges, eps) -> tuple[Margin, ...]:
@@ -250,47 +266,31 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None) -> LiftedSolution:
     if not eps > 0:
         return LiftedSolution(CertificateStatus.NOT_CERTIFIED, "lifted: A + BKC is not Hurwitz", tau, None, None, t,
                               edges, eps)
-    guide = None                               # (P, accurate) of the last point-LMI solve
     for _ in range(LIFTED_REFINE_ROUNDS):
         cells = lifted_cells(A, Acl, edges)
-        candidates = []
-        if guide is not None and guide[1]:     # an accurate guiding solution may already hold on the finer cells
-            candidates.append((guide[0], float(np.linalg.eigvalsh(guide[0])[-1]), "point-LMI solution"))
-        sol, out = _solve(A, Acl, cells, eps, bounds=True)
-        if sol is not None:
-            candidates.append((sol[0], sol[1], "solution"))
-        for P, pb, what in candidates:
-            pb = pb * (1.0 + LIFTED_MARGIN_REL)      # the claimed bound P < p_bar I, strict
+        out, got = _solve(cells, A.shape[0], eps)
+        if got is None or not got[1] > 0:
+            status = out.status if out.status is not CertificateStatus.CERTIFIED else CertificateStatus.NOT_CERTIFIED
+            why = out.reason if got is None else f"theta = {got[1]:.3g}: no P with negative definite point LMIs"
+            return LiftedSolution(status, f"lifted: not certified at tau = {tau:.6g} on {len(cells)} cells ({why})",
+                                  tau, None, None, t, edges, eps, solve_time=time.perf_counter() - t0)
+        P, theta = got
+        if out.status is CertificateStatus.CERTIFIED and theta >= 1.0:
+            pb = float(np.linalg.eigvalsh(P)[-1]) * (1.0 + LIFTED_MARGIN_REL)   # the claimed P < p_bar I
             margins = lifted_margins(loop, P, pb, t, edges, eps)
             bad = [m for m in margins if not m.ok]
             if not bad:
                 return LiftedSolution(CertificateStatus.CERTIFIED,
-                                      f"lifted: {len(cells)} cells, every LMI holds for the {what} with recomputed "
-                                      f"margins", tau, P, pb, t, edges, eps, margins, time.perf_counter() - t0)
+                                      f"lifted: {len(cells)} cells, every LMI holds (theta = {theta:.3g}) with "
+                                      f"recomputed margins", tau, P, pb, t, edges, eps, margins,
+                                      time.perf_counter() - t0)
             reason = f"recomputed margin of '{bad[0].name}' fails ({bad[0].value:.3e} <= {bad[0].required:.3e})"
-        nominal, fallback = None, None
-        for margin in LIFTED_GUIDE_MARGINS:    # point LMIs with room for the Taylor terms, as much as possible
-            got, out = _solve(A, Acl, cells, eps, bounds=False, mu=margin)
-            if got is not None and out.status is CertificateStatus.CERTIFIED:
-                nominal = got
-                break
-            if got is not None and fallback is None:
-                fallback = (got, out)          # inaccurate: only to guide the cells if nothing better
-        if nominal is None and fallback is not None:
-            nominal, out = fallback
-        if nominal is None:
-            return LiftedSolution(out.status if out.status is not CertificateStatus.CERTIFIED else
-                                  CertificateStatus.NOT_CERTIFIED,
-                                  f"lifted: the point LMIs at tau = {tau:.6g} are infeasible ({out.reason})", tau,
-                                  None, None, t, edges, eps, solve_time=time.perf_counter() - t0)
-        guide = (nominal[0], out.status is CertificateStatus.CERTIFIED)
-        finer = _refine(A, Acl, cells, nominal[0], eps)
-        if finer.size == edges.size:           # nothing to split for this P, yet no certificate: halve every cell
-            finer = np.sort(np.concatenate([edges, 0.5 * (edges[:-1] + edges[1:])]))
-        edges = finer
+        else:
+            reason = f"theta = {theta:.3g} < 1 ({out.cvxpy_status})"
+        edges = _refine(cells, cell_ratios(cells, P, eps))    # an inaccurate point still guides the split
         edges[-1] = cover(tau, edges[-1])
         if len(edges) - 1 > LIFTED_MAX_CELLS:
-            reason = f"more than {LIFTED_MAX_CELLS} cells needed"
+            reason = f"more than {LIFTED_MAX_CELLS} cells needed (last: {reason})"
             break
     return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"lifted: not certified at tau = {tau:.6g}: "
                           f"{reason or 'refinement did not close'}", tau, None, None, t, edges, eps,
@@ -298,9 +298,23 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None) -> LiftedSolution:
 
 
 def lifted_tau(loop, tau_max: float, steps: int = LIFTED_BISECTION_STEPS):
-    """Largest certified tau by bisection on ``(0, tau_max)``: ``(best solution or None, trace)``."""
+    """Largest certified tau by bisection on ``(0, tau_max)``: ``(best solution or None, trace)``.
+
+    The bisection's highest possible value, ``(1 - 2^-steps) tau_max`` (every step certified), is tried
+    first: the lifted method usually certifies it (all six loops of ``tightness_table_n4.csv``), and then
+    one feasibility search replaces ``steps`` of them with the same result.  If it fails, the bisection
+    runs from ``tau_max / 2`` for at most ``steps`` steps, until the bracket is below
+    :data:`LIFTED_BISECTION_RTOL` of its upper end.
+    """
     lo, hi, best, edges, trace = 0.0, float(tau_max), None, None, []
+    top = hi * (1.0 - 2.0 ** -int(steps))
+    sol = lifted_feasible(loop, top)
+    trace.append(sol)
+    if sol.status is CertificateStatus.CERTIFIED:
+        return sol, trace
     for _ in range(steps):
+        if hi - lo <= LIFTED_BISECTION_RTOL * hi:
+            break
         mid = 0.5 * (lo + hi)
         sol = lifted_feasible(loop, mid, edges)
         trace.append(sol)

@@ -26,62 +26,18 @@ so statuses map exactly as for a cvxpy solve (inaccurate never certifies).
 
 from __future__ import annotations
 
-import time
-
 import clarabel
-import cvxpy.settings as cps
 import numpy as np
 import scipy.sparse as sp
 
-from ._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome
+from ._clarabel import CLARABEL_STATUS_TO_CVXPY, DIRECT_SOLVE_METHOD, solve_clarabel, svec_index
+from ._clarabel import svec_rows as _svec_rows
+from ._status import CertificateStatus, SolveOutcome
 
-__all__ = ["TightSDP", "CLARABEL_STATUS_TO_CVXPY", "svec_index", "cascade_basis"]
+__all__ = ["TightSDP", "CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "svec_index", "cascade_basis"]
 
-#: Clarabel status name -> cvxpy status (the map of cvxpy's own Clarabel interface, cvxpy 1.9).
-CLARABEL_STATUS_TO_CVXPY: dict[str, str] = {
-    "Solved": cps.OPTIMAL,
-    "PrimalInfeasible": cps.INFEASIBLE,
-    "DualInfeasible": cps.UNBOUNDED,
-    "AlmostSolved": cps.OPTIMAL_INACCURATE,
-    "AlmostPrimalInfeasible": cps.INFEASIBLE_INACCURATE,
-    "AlmostDualInfeasible": cps.UNBOUNDED_INACCURATE,
-    "MaxIterations": cps.USER_LIMIT,
-    "MaxTime": cps.USER_LIMIT,
-    "NumericalError": cps.SOLVER_ERROR,
-    "InsufficientProgress": cps.SOLVER_ERROR,
-    "Unsolved": cps.SOLVER_ERROR,
-}
-#: Clarabel's sparse LDL' for the KKT system: faer's supernodal factorisation.  Measured on the shared 2-core
-#: machine (December 2026): 8-state corpus loops 24-26 s per bisection against 50-69 s with the default
-#: (qdldl), the same tau*; the 30-state loop's 2-segment solve 40-60 s against more than 7 minutes.
-DIRECT_SOLVE_METHOD = "faer"
-SQRT2 = float(np.sqrt(2.0))
 #: Relative singular-value threshold below which an ``e`` direction is taken not to feed back (cascade).
 CASCADE_RANK_RTOL = 1e-11
-
-
-def svec_index(d: int) -> np.ndarray:
-    """``idx[i, j]`` = position of entry ``(min(i,j), max(i,j))`` in Clarabel's svec of a ``d x d`` matrix."""
-    idx = np.empty((d, d), dtype=np.int64)
-    pos = 0
-    for j in range(d):
-        for i in range(j + 1):
-            idx[i, j] = idx[j, i] = pos
-            pos += 1
-    return idx
-
-
-def _svec_rows(d: int) -> sp.csr_matrix:
-    """Sparse ``S`` with ``S vec(M) = svec(M)`` for symmetric ``M`` (column-major ``vec``)."""
-    rows, cols, vals = [], [], []
-    pos = 0
-    for j in range(d):
-        for i in range(j + 1):
-            rows.append(pos)
-            cols.append(i + j * d)
-            vals.append(1.0 if i == j else SQRT2)
-            pos += 1
-    return sp.csr_matrix((vals, (rows, cols)), shape=(pos, d * d))
 
 
 class _Layout:
@@ -197,30 +153,12 @@ class TightSDP:
 
     def solve(self, tau_n: float, block: str) -> tuple[SolveOutcome, list[np.ndarray] | None]:
         """Solve at ``tau_n``; the outcome (mapped status) and the ``P_k`` (normalised coordinates) if optimal."""
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        settings.direct_solve_method = DIRECT_SOLVE_METHOD
         A = (self._A0 + float(tau_n) * self._A1).tocsc()
         b = self._b0 + float(tau_n) * self._b1
-        t0 = time.perf_counter()
-        try:
-            solver = clarabel.DefaultSolver(self._P, self._q, A, b, self._cones, settings)
-            sol = solver.solve()
-        except BaseException as exc:           # Rust panics surface as pyo3 PanicException (BaseException)
-            if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-                raise
-            return SolveOutcome(CertificateStatus.SOLVER_ERROR, f"{block}: Clarabel raised {type(exc).__name__} "
-                                f"({exc})", None, time.perf_counter() - t0), None
-        raw = CLARABEL_STATUS_TO_CVXPY.get(str(sol.status), None)
-        status = CVXPY_STATUS_TABLE.get(raw, CertificateStatus.SOLVER_ERROR)
-        solve_time = float(getattr(sol, "solve_time", 0.0) or 0.0)
-        if status is CertificateStatus.CERTIFIED:
-            x = np.asarray(sol.x, dtype=float)
-            return SolveOutcome(status, f"{block}: solver optimal (margins still to be checked)", raw,
-                                solve_time), self.layout.unpack(x)
-        reason = (f"{block}: solver status '{raw}'" if raw is not None
-                  else f"{block}: unknown solver status '{sol.status}'")
-        return SolveOutcome(status, reason, raw, solve_time), None
+        out, x = solve_clarabel(self._P, self._q, A, b, self._cones, block)
+        if out.status is CertificateStatus.CERTIFIED:
+            return out, self.layout.unpack(x)
+        return out, None
 
 
 def cascade_basis(Fn: np.ndarray, n: int) -> tuple[np.ndarray, int]:
