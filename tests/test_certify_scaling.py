@@ -143,6 +143,26 @@ def test_hinf_rebrackets_when_a_realised_value_exceeds_the_bracket():
     assert (h - s) / s < 1e-7
 
 
+#: ``r083-n22m2`` of the completeness corpus (22 states, 2 inputs): the Riccati construction finds no
+#: stabilising solution for gamma up to 1.01 ||G||_inf (Hamiltonian eigenvalues too close to the axis) and
+#: the SDP is skipped above BRL_SDP_MAX_STATES; gamma = 1.1 ||G||_inf works.
+RICCATI_SLACK = Path(__file__).with_name("data") / "riccati_slack_22.loop.json"
+
+
+def test_closed_form_widens_the_gamma_slack_until_the_riccati_route_holds():
+    from hai_analysis.certify import verify
+    from hai_analysis.certify._certify import GAMMA_SLACKS
+
+    d = json.loads(RICCATI_SLACK.read_text())
+    loop = LinearLoop(d["A"], d["B"], d["K"], d["C"], name=d["name"])
+    cert = certify_linear(loop, "closed-form")
+    assert cert.certified and verify(cert, loop).accepted
+    slack = cert.constants["gamma_slack"]
+    assert slack in GAMMA_SLACKS and slack > 1e-2 and cert.constants["P_source"] == "riccati"
+    assert cert.constants["gamma"] == pytest.approx(cert.constants["gamma_hinf"] * (1 + slack), rel=1e-15)
+    assert cert.tau_star < exact_periodic_limit(loop)
+
+
 def test_hinf_of_the_issue_example_and_its_invariances():
     A = np.array([[-1.0, 1e8], [0.0, -2.0]])
     B, C = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]])

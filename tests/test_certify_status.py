@@ -65,3 +65,39 @@ def test_misuse_raises():
         certify_linear(loop, "magic")
     with pytest.raises(ParameterError, match="tau"):
         certify_linear(loop, tau=-1.0)
+
+
+def test_solve_problem_retries_inaccurate_and_failed_solves_with_other_settings(monkeypatch):
+    """An inaccurate optimum and a raised SolverError are solved again with the next Clarabel settings; an
+    infeasible_inaccurate answer is not (it is the usual answer of an infeasible bisection step); the
+    reason lists every attempt and the time is their sum."""
+    import hai_analysis.certify._status as mod
+    from hai_analysis.certify._status import CVXPY_RETRY_SETTINGS, CertificateStatus, SolveOutcome, solve_problem
+
+    def scripted(*answers):
+        seen = []
+
+        def fake(problem, block, settings):
+            seen.append(settings)
+            raw, status = answers[len(seen) - 1]
+            return SolveOutcome(status, f"{block}: {raw}", raw, 1.0)
+        return seen, fake
+
+    seen, fake = scripted(("optimal_inaccurate", CertificateStatus.SOLVER_INACCURATE),
+                          (None, CertificateStatus.SOLVER_ERROR), ("optimal", CertificateStatus.CERTIFIED))
+    monkeypatch.setattr(mod, "_solve_once", fake)
+    out = solve_problem(None, "blk")
+    assert out.status is CertificateStatus.CERTIFIED and seen == list(CVXPY_RETRY_SETTINGS)
+    assert out.solve_time == 3.0 and "optimal_inaccurate with Clarabel defaults" in out.reason
+    assert "error with equilibrate_enable=False" in out.reason
+
+    seen, fake = scripted(("infeasible_inaccurate", CertificateStatus.SOLVER_INACCURATE))
+    monkeypatch.setattr(mod, "_solve_once", fake)
+    out = solve_problem(None, "blk")
+    assert out.status is CertificateStatus.SOLVER_INACCURATE and len(seen) == 1 and "attempts" not in out.reason
+
+    answers = [("optimal_inaccurate", CertificateStatus.SOLVER_INACCURATE)] * len(CVXPY_RETRY_SETTINGS)
+    seen, fake = scripted(*answers)
+    monkeypatch.setattr(mod, "_solve_once", fake)
+    out = solve_problem(None, "blk")
+    assert out.status is CertificateStatus.SOLVER_INACCURATE and len(seen) == len(CVXPY_RETRY_SETTINGS)

@@ -22,8 +22,10 @@ from ._tight import JUMP_MARGIN, TIMERS, resolve_segments, tight_feasible, tight
 __all__ = ["certify_linear", "emulation_data"]
 
 #: Relative slacks tried in turn for gamma = ||G||_inf (1 + slack): the first whose strict bounded-real LMI
-#: is solved **and** whose margins hold (recomputed in the loop's coordinates) is used and stored.
-GAMMA_SLACKS = (1e-5, 1e-4, 1e-3, 1e-2)
+#: is solved **and** whose margins hold (recomputed in the loop's coordinates) is used and stored.  0.1 and 1
+#: serve loops whose Riccati Hamiltonian stays too close to the imaginary axis just above ||G||_inf (two
+#: 22- and 28-state loops of the completeness corpus): a larger gamma only lowers tau*.
+GAMMA_SLACKS = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
 #: The first of them (the value of every loop that needed no retry).
 GAMMA_SLACK = GAMMA_SLACKS[0]
 #: Relative slacks tried in turn for L = ||C B K|| (1 + slack) until L^2 I - (CBK)'(CBK) > 0 holds with

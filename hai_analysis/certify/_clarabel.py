@@ -19,7 +19,7 @@ import cvxpy.settings as cps
 import numpy as np
 import scipy.sparse as sp
 
-from ._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome
+from ._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome, describe_settings, worth_retrying
 
 __all__ = ["CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "SQRT2", "svec_index", "svec_pairs", "svec_rows",
            "solve_clarabel", "solve_once", "RETRY_SETTINGS"]
@@ -44,14 +44,13 @@ CLARABEL_STATUS_TO_CVXPY: dict[str, str] = {
 DIRECT_SOLVE_METHOD = "faer"
 SQRT2 = float(np.sqrt(2.0))
 #: Settings tried in turn when a solve ends inaccurate or fails (the solver discipline of issue 8): Clarabel's
-#: defaults, then without its Ruiz equilibration (on the lifted SDPs near their feasibility limit the
-#: equilibrated problem stalls just short of the 1e-8 tolerances, ``AlmostSolved``, while the unequilibrated
-#: one meets them), then qdldl's factorisation instead of faer's.  Tolerances are never loosened: a retry is
-#: accepted only when it reports ``Solved``, and its point is rechecked by the caller like any other.
+#: defaults here (faer), then without its Ruiz equilibration (on the lifted SDPs near their feasibility
+#: limit the equilibrated problem stalled just short of the 1e-8 tolerances, ``AlmostSolved``, while the
+#: unequilibrated one met them), then qdldl's factorisation instead of faer's.  Tolerances are never
+#: loosened: a retry is accepted only when it reports ``Solved``, and its point is rechecked by the caller.
+#: Which outcomes are retried: :func:`~hai_analysis.certify._status.worth_retrying`.
 RETRY_SETTINGS: tuple[dict, ...] = ({}, {"equilibrate_enable": False},
                                     {"equilibrate_enable": False, "direct_solve_method": "qdldl"})
-#: Outcomes after which the next entry of :data:`RETRY_SETTINGS` is tried.
-RETRY_ON = (CertificateStatus.SOLVER_INACCURATE, CertificateStatus.SOLVER_ERROR)
 
 
 def svec_index(d: int) -> np.ndarray:
@@ -84,7 +83,7 @@ def solve_clarabel(P, q, A, b, cones, block: str, retries: tuple[dict, ...] = RE
     """Solve with each entry of ``retries`` in turn (:func:`solve_once`) until one is neither inaccurate
     nor failed.
 
-    Returns that attempt's outcome and point; if every attempt was inaccurate or failed, the first one
+    Returns that attempt's outcome and point; if every attempt was worth retrying, the first one
     that returned a point (an inaccurate point may guide a refinement, never certify), else the last.
     The reason names every attempt when there was more than one; the time is the total.
     """
@@ -92,22 +91,18 @@ def solve_clarabel(P, q, A, b, cones, block: str, retries: tuple[dict, ...] = RE
     for settings in retries:
         out, x = solve_once(P, q, A, b, cones, block, settings)
         attempts.append((settings, out, x))
-        if out.status not in RETRY_ON:
+        if not worth_retrying(out):
             break
     total = sum(o.solve_time for _, o, _ in attempts)
     final = attempts[-1]
-    if final[1].status in RETRY_ON:
+    if worth_retrying(final[1]):
         final = next((a for a in attempts if a[2] is not None), final)
     _, out, x = final
     reason = out.reason
     if len(attempts) > 1:
         reason += " (Clarabel attempts: " + "; ".join(
-            f"{o.cvxpy_status or 'error'} with {_describe(st)}" for st, o, _ in attempts) + ")"
+            f"{o.cvxpy_status or 'error'} with {describe_settings(st)}" for st, o, _ in attempts) + ")"
     return SolveOutcome(out.status, reason, out.cvxpy_status, total), x
-
-
-def _describe(settings: dict) -> str:
-    return "Clarabel defaults" if not settings else ", ".join(f"{k}={v}" for k, v in settings.items())
 
 
 def solve_once(P, q, A, b, cones, block: str, settings: dict | None = None

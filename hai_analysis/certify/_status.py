@@ -12,7 +12,7 @@ import cvxpy.settings as cps
 import numpy as np
 
 __all__ = ["CertificateStatus", "SolveOutcome", "solve_problem", "CVXPY_STATUS_TABLE", "Margin", "margin_of",
-           "solver_record", "NumericalError"]
+           "solver_record", "NumericalError", "worth_retrying", "CVXPY_RETRY_SETTINGS"]
 
 #: Solver used for every SDP of the certificate engine.
 SDP_SOLVER = "CLARABEL"
@@ -68,6 +68,27 @@ CVXPY_STATUS_TABLE: dict[str, CertificateStatus] = {
 }
 
 
+#: cvxpy statuses after which a solve is repeated with other solver settings (the solver discipline of
+#: issue 8).  ``infeasible_inaccurate`` is not among them: in a bisection near the limit it is the common
+#: answer of a solve that is in fact infeasible, and retrying it would triple the cost of every failing step.
+RETRY_CVXPY_STATUSES = (cps.OPTIMAL_INACCURATE, cps.USER_LIMIT, cps.SOLVER_ERROR)
+#: Clarabel settings tried in turn through cvxpy (whose default factorisation is qdldl): the defaults, then
+#: without Ruiz equilibration, then also with faer's factorisation.  Tolerances are never loosened.
+CVXPY_RETRY_SETTINGS: tuple[dict, ...] = ({}, {"equilibrate_enable": False},
+                                          {"equilibrate_enable": False, "direct_solve_method": "faer"})
+
+
+def worth_retrying(outcome: "SolveOutcome") -> bool:
+    """Whether another solver setting may turn ``outcome`` into an accurate answer (a failure, an inaccurate
+    optimum or an iteration limit; not a clear or inaccurate infeasibility)."""
+    return outcome.status is CertificateStatus.SOLVER_ERROR or outcome.cvxpy_status in RETRY_CVXPY_STATUSES
+
+
+def describe_settings(settings: dict) -> str:
+    """``"Clarabel defaults"`` or ``"key=value, ..."``, for reasons that list solve attempts."""
+    return "Clarabel defaults" if not settings else ", ".join(f"{k}={v}" for k, v in settings.items())
+
+
 @dataclass(frozen=True)
 class SolveOutcome:
     """Mapped result of one SDP solve (``status`` CERTIFIED means "optimal; check margins")."""
@@ -78,17 +99,34 @@ class SolveOutcome:
     solve_time: float
 
 
-def solve_problem(problem: cp.Problem, block: str) -> SolveOutcome:
+def solve_problem(problem: cp.Problem, block: str,
+                  retries: tuple[dict, ...] = CVXPY_RETRY_SETTINGS) -> SolveOutcome:
     """Solve with Clarabel and map the status through :data:`CVXPY_STATUS_TABLE`.
 
     ``cvxpy.error.SolverError`` becomes SOLVER_ERROR with the message (a
     feasibility SDP may fail this way instead of reporting infeasibility);
-    an unknown status becomes SOLVER_ERROR.
+    an unknown status becomes SOLVER_ERROR.  An outcome :func:`worth_retrying` is solved again with the
+    next entry of ``retries`` (Clarabel settings); the last attempt stands (the variables hold its
+    values), and its reason lists every attempt.
     """
+    attempts = []
+    for settings in retries:
+        out = _solve_once(problem, block, settings)
+        attempts.append((settings, out))
+        if not worth_retrying(out):
+            break
+    if len(attempts) == 1:
+        return out
+    tried = "; ".join(f"{o.cvxpy_status or 'error'} with {describe_settings(st)}" for st, o in attempts)
+    return SolveOutcome(out.status, f"{out.reason} (Clarabel attempts: {tried})", out.cvxpy_status,
+                        sum(o.solve_time for _, o in attempts))
+
+
+def _solve_once(problem: cp.Problem, block: str, settings: dict) -> SolveOutcome:
     try:
         with warnings.catch_warnings():       # "may be inaccurate" is handled by the status table
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=SDP_SOLVER)
+            problem.solve(solver=SDP_SOLVER, **settings)
     except cp.error.SolverError as exc:
         return SolveOutcome(CertificateStatus.SOLVER_ERROR,
                             f"{block}: Clarabel raised SolverError ({exc}); possibly infeasible", None, 0.0)
