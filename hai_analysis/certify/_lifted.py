@@ -30,7 +30,7 @@ value at one of the two ends (a convex combination of two negative semidefinite 
 
 prove ``N <= -mu p I`` on the cell.  ``N'(m)`` is exact: ``d/dh phi_1(Ah) = A (phi_1(Ah) - phi_2(Ah))``
 (``phi_2(z) = sum z^k/(k+2)!``), all read from one matrix exponential.  ``c_2`` bounds the second
-derivative through ``d^k/dh^k phi_1(Ah) = int_0^1 (A theta)^k e^{A h theta} d theta``, so
+derivative through ``d^k/dh^k phi_1(Ah) = int_0^1 (A r)^k e^{A h r} dr``, so
 ``||Psi^(k)(h)|| <= ||A||^k E(h) ||A_cl|| / (k+1)`` with ``E(h) >= sup_{u <= h} ||e^{Au}||`` taken from the
 grid values and the growth ``e^{||A|| du}`` inside each cell (Frobenius norms, which bound the
 spectral ones); then, by the chain rule in ``s``,
