@@ -191,12 +191,66 @@ def test_refinement_splits_only_the_cells_whose_taylor_term_is_too_large():
 
 def test_lifted_tries_the_top_of_the_bisection_first():
     """When (1 - 2^-steps) tau_max certifies, that is the bisection's best value and one search suffices."""
-    from hai_analysis.certify._lifted import lifted_tau
+    from hai_analysis.certify._lifted import lifted_coordinates, lifted_tau
 
     loop = CLASSIC["zhang2001"]
     exact = exact_periodic_limit(loop)
     best, trace = lifted_tau(loop, exact, steps=6)
     assert best is not None and len(trace) == 1 and best.tau == exact * (1 - 2.0 ** -6)
     best, trace = lifted_tau(loop, 1.5 * exact, steps=4)     # the top (1.41 x exact) cannot certify
-    assert trace[0].status is not CertificateStatus.CERTIFIED and len(trace) == 5
+    assert trace[0].status is not CertificateStatus.CERTIFIED
+    n_coords = len(lifted_coordinates(loop))                 # then a bisection in each coordinate system
+    assert 5 < len(trace) <= 5 * n_coords and n_coords == 2
     assert best is not None and best.tau < exact
+
+
+# --- coordinates of the search (lifted_coordinates) ----------------------------------------------------
+
+@pytest.fixture(scope="module")
+def nonnormal():
+    """``random-007`` of ``linear_corpus(50)``: 5 states, one input, ``A + BKC`` far from normal
+    (``||A_cl||_F = 87.7`` balanced, eigenvalues in [-3.1, -0.6]).  In balanced coordinates the lifted
+    method got 0.018 of the periodic limit in 235 s; in the Lyapunov coordinates 0.999 in about 6 s."""
+    from hai_analysis.certify import linear_corpus
+
+    loop = next(lp for lp in linear_corpus(8, seed=20240601) if lp.name == "random-007")
+    return loop, certify_linear(loop, "lifted")
+
+
+def test_a_non_normal_loop_is_certified_near_its_limit_in_lyapunov_coordinates(nonnormal):
+    loop, cert = nonnormal
+    exact = exact_periodic_limit(loop)
+    assert cert.certified and cert.tau_star >= 0.99 * exact and cert.tau_star <= exact
+    S = np.array(cert.constants["similarity"])
+    assert S.shape == (5, 5) and "balance" not in cert.constants and verify(cert, loop).accepted
+    # the claim itself, independently of the method's code: V = x_b' P x_b with x = S x_b
+    Si = np.linalg.inv(S)
+    P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
+    eps = cert.constants["eps"]
+    for h in np.linspace(1e-6, cert.tau_star, 60):
+        G = _gamma(loop, h)
+        gap = G.T @ P @ G - (1.0 - eps * h) * P
+        assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-12 * np.linalg.norm(P, 2)
+
+
+def test_an_edited_similarity_is_rejected(nonnormal):
+    loop, cert = nonnormal
+    d = cert.to_dict()
+    S = np.array(d["constants"]["similarity"])
+    S[0, 1] *= 1.01
+    d["constants"]["similarity"] = S.tolist()
+    rep = verify(Certificate.from_dict(d), loop)
+    assert not rep.accepted and any(not c.passed and "cell" in c.name for c in rep.checks)
+    d["constants"]["similarity"] = np.eye(5).tolist()[:4]
+    rep = verify(Certificate.from_dict(d), loop)
+    assert not rep.accepted and any(not c.passed and c.name == "lifted data shapes" for c in rep.checks)
+
+
+def test_coordinates_are_ranked_by_taylor_scale_and_the_balancing_is_kept_for_normal_loops():
+    from hai_analysis.certify._lifted import _taylor_scale, balanced_data, lifted_coordinates
+
+    tab = CLASSIC["tabuada2007"]
+    coords = lifted_coordinates(tab)
+    scales = [_taylor_scale(*balanced_data(tab, c)[:2]) for c in coords]
+    assert scales == sorted(scales) and 1 <= len(coords) <= 2
+    assert any(c.ndim == 1 for c in coords)           # the diagonal balancing is always a candidate

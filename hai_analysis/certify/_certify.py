@@ -213,8 +213,13 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
         sol = best if best is not None else trace[-1]
     total = sum(s.solve_time for s in trace)
     constants = {"eps": sol.eps, "p_bar": sol.p_bar, "cells": len(sol.edges) - 1, "edges": sol.edges.tolist(),
-                 "balance": sol.t.tolist(), "margin_rel": LIFTED_MARGIN_REL,
-                 "V": "x' P x in balanced coordinates x_b = diag(balance)^-1 x, at sampling instants"}
+                 "margin_rel": LIFTED_MARGIN_REL}
+    if sol.t.ndim == 1:
+        constants.update(balance=sol.t.tolist(),
+                         V="x' P x in balanced coordinates x_b = diag(balance)^-1 x, at sampling instants")
+    else:
+        constants.update(similarity=sol.t.tolist(),
+                         V="x' P x in coordinates x_b = similarity^-1 x, at sampling instants")
     if sol.status is not CertificateStatus.CERTIFIED:
         return _cert(*args, sol.status, sol.reason if tau is not None else
                      f"lifted: no tau in the bisection certified; last: {sol.reason}", None, tau_exact,

@@ -40,8 +40,9 @@ and ``P <= I`` (:class:`~hai_analysis.certify._lifted_sdp.LiftedSDP`; the LMIs a
 ``(P, p)``, so ``p = 1``): ``theta >= 1`` is a candidate, rechecked; otherwise every cell whose own ratio
 (slack over Taylor term) is below 1 is split, by the square root of that ratio (adaptive refinement: cells
 are added only where the bound is too loose), until the LMIs hold; ``tau`` is bisected below the exact
-periodic limit, its top value tried first.  Everything is done in coordinates balanced
-for ``A_cl`` (a diagonal similarity, stored): the claim does not depend on coordinates.
+periodic limit, its top value tried first.  Everything is done in coordinates ``x = S x_b`` chosen for
+a small Taylor bound (:func:`lifted_similarity`: a diagonal balancing of ``A_cl``, or a Lyapunov
+similarity that makes ``A_cl`` contractive; stored): the claim does not depend on coordinates.
 """
 
 from __future__ import annotations
@@ -50,13 +51,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import expm, solve_continuous_lyapunov
 
 from ._hinf import balance_diagonal
 from ._lifted_sdp import LiftedSDP
 from ._status import CertificateStatus, Margin, margin_of
 
-__all__ = ["LiftedSolution", "cover", "lifted_cells", "cell_ends", "lifted_lmis", "lifted_feasible", "lifted_tau", "lifted_margins",
+__all__ = ["LiftedSolution", "lifted_coordinates", "lifted_similarity", "cover", "lifted_cells", "cell_ends", "lifted_lmis", "lifted_feasible", "lifted_tau", "lifted_margins",
            "balanced_data"]
 
 #: Cells of the first grid on [0, sqrt(tau)].
@@ -78,6 +79,8 @@ LIFTED_MARGIN_REL = 1e-7
 #: A cell whose ratio r (its slack over its Taylor term, at the max-theta solution) is below 1 is split into
 #: ceil(sqrt(LIFTED_SPLIT_TARGET / r)) cells: the Taylor term shrinks with the square of the width.
 LIFTED_SPLIT_TARGET = 1.5
+#: Largest condition number of the Lyapunov similarity of :func:`lifted_similarity` (rounding of ``S^-1 A S``).
+LIFTED_MAX_SIMILARITY_COND = 1e6
 #: Certified decay rate eps of V at samples, as this fraction of the decay rate of A + BKC.
 LIFTED_DECAY_FRACTION = 1e-3
 
@@ -92,11 +95,12 @@ class LiftedSolution:
     reason : str
     tau : float
     P : numpy.ndarray or None
-        In balanced coordinates (``x_b = diag(t)^-1 x``).
+        In the method's coordinates (``x_b = S^-1 x``).
     p_bar : float or None
         ``P <= p_bar I``.
     t : numpy.ndarray
-        Diagonal of the balancing similarity.
+        The coordinates ``x = S x_b``: the diagonal of ``S`` (vector) or ``S`` (matrix), see
+        :func:`lifted_similarity`.
     edges : numpy.ndarray
         Cell edges on ``[0, sqrt(tau)]``.
     eps : float
@@ -118,10 +122,59 @@ class LiftedSolution:
 
 
 def balanced_data(loop, t=None):
-    """``(A_b, A_cl_b, t)``: the loop's ``A`` and ``A + BKC`` in coordinates balanced for ``A + BKC``."""
+    """``(A_b, A_cl_b, t)``: the loop's ``A`` and ``A + BKC`` in the method's coordinates ``x = S x_b``.
+
+    ``t`` is either a vector (``S = diag(t)``, the balancing of earlier certificates) or the matrix ``S``
+    itself; ``None`` chooses it (:func:`lifted_similarity`).
+    """
     acl = loop.closed_loop_matrix
-    t = balance_diagonal(acl) if t is None else np.asarray(t, float)
-    return loop.A * (t[None, :] / t[:, None]), acl * (t[None, :] / t[:, None]), t
+    t = lifted_similarity(loop) if t is None else np.asarray(t, float)
+    if t.ndim == 1:
+        return loop.A * (t[None, :] / t[:, None]), acl * (t[None, :] / t[:, None]), t
+    return np.linalg.solve(t, loop.A @ t), np.linalg.solve(t, acl @ t), t
+
+
+def _taylor_scale(A: np.ndarray, Acl: np.ndarray) -> float:
+    """``||A||_F ||A_cl||_F (1 + ||A||_F)``: how the Taylor coefficient ``c_2`` grows with the coordinates."""
+    a = float(np.linalg.norm(A, "fro"))
+    return a * float(np.linalg.norm(Acl, "fro")) * (1.0 + a)
+
+
+def lifted_coordinates(loop) -> list[np.ndarray]:
+    """Candidate coordinates ``x = S x_b`` of the search, the smaller Taylor scale (:func:`_taylor_scale`)
+    first.
+
+    * ``diag(t)``, the diagonal balancing of ``A + BKC`` (:func:`~._hinf.balance_diagonal`), returned as the
+      vector ``t``;
+    * ``diag(t) R^-1 diag(t2)``: with ``X = R'R`` the solution of ``A_d'X + X A_d = -I`` for the balanced
+      ``A_d``, ``z = R x_d`` makes ``A + BKC`` contractive (``d|z|^2/dt = -|x_d|^2``), then balanced again.
+      For a strongly non-normal ``A + BKC`` (``random-007``: ``||A_cl||_F`` 87.7 balanced, 8.9 here) the
+      Taylor bound, built from norms, shrinks by as much, and the cells needed with it.  Only when finite
+      with condition number at most :data:`LIFTED_MAX_SIMILARITY_COND`.
+
+    The Taylor scale does not always rank them right (``random-005``: 0.867 of the limit balanced, 0.789 in
+    the Lyapunov coordinates), so :func:`lifted_tau` tries the second when the first falls short.
+    """
+    acl = loop.closed_loop_matrix
+    t = balance_diagonal(acl)
+    out = [(_taylor_scale(*balanced_data(loop, t)[:2]), 0, t)]
+    try:
+        Ad = acl * (t[None, :] / t[:, None])
+        X = solve_continuous_lyapunov(Ad.T, -np.eye(Ad.shape[0]))
+        R = np.linalg.cholesky(0.5 * (X + X.T)).T
+        S = t[:, None] * np.linalg.inv(R)
+        t2 = balance_diagonal(np.linalg.solve(S, acl @ S))
+        S = S * t2[None, :]
+        if np.all(np.isfinite(S)) and np.linalg.cond(S) <= LIFTED_MAX_SIMILARITY_COND:
+            out.append((_taylor_scale(*balanced_data(loop, S)[:2]), 1, S))
+    except (np.linalg.LinAlgError, ValueError):
+        pass
+    return [c for _, _, c in sorted(out, key=lambda e: (e[0], e[1]))]
+
+
+def lifted_similarity(loop) -> np.ndarray:
+    """The first of :func:`lifted_coordinates` (the smaller Taylor scale)."""
+    return lifted_coordinates(loop)[0]
 
 
 def cover(tau: float, end: float) -> float:
@@ -304,19 +357,35 @@ def lifted_tau(loop, tau_max: float, steps: int = LIFTED_BISECTION_STEPS):
     first: the lifted method usually certifies it (all six loops of ``tightness_table_n4.csv``), and then
     one feasibility search replaces ``steps`` of them with the same result.  If it fails, the bisection
     runs from ``tau_max / 2`` for at most ``steps`` steps, until the bracket is below
-    :data:`LIFTED_BISECTION_RTOL` of its upper end.
+    :data:`LIFTED_BISECTION_RTOL` of its upper end.  This is done in the coordinates of
+    :func:`lifted_coordinates` in turn, each search starting above the best tau found so far, until the
+    top value is certified.
     """
-    lo, hi, best, edges, trace = 0.0, float(tau_max), None, None, []
-    top = hi * (1.0 - 2.0 ** -int(steps))
-    sol = lifted_feasible(loop, top)
+    best, trace = None, []
+    top = float(tau_max) * (1.0 - 2.0 ** -int(steps))
+    for coords in lifted_coordinates(loop):
+        got, more = _bisect(loop, float(tau_max), top, steps, coords, 0.0 if best is None else best.tau)
+        trace += more
+        if got is not None and (best is None or got.tau > best.tau):
+            best = got
+        if best is not None and best.tau >= top:
+            break
+    return best, trace
+
+
+def _bisect(loop, hi: float, top: float, steps: int, coords, lo: float):
+    """``top`` first, then bisection on ``(lo, hi)`` in the coordinates ``coords`` (see :func:`lifted_tau`)."""
+    best, edges, trace = None, None, []
+    sol = lifted_feasible(loop, top, t=coords)
     trace.append(sol)
     if sol.status is CertificateStatus.CERTIFIED:
         return sol, trace
+    hi = top
     for _ in range(steps):
         if hi - lo <= LIFTED_BISECTION_RTOL * hi:
             break
-        mid = 0.5 * (lo + hi)
-        sol = lifted_feasible(loop, mid, edges)
+        mid = 0.5 * (lo + hi) if lo > 0 else 0.5 * hi
+        sol = lifted_feasible(loop, mid, edges, t=coords)
         trace.append(sol)
         if sol.status is CertificateStatus.CERTIFIED:
             lo, best, edges = mid, sol, sol.edges
