@@ -152,8 +152,9 @@ def lifted_coordinates(loop) -> list[np.ndarray]:
       Taylor bound, built from norms, shrinks by as much, and the cells needed with it.  Only when finite
       with condition number at most :data:`LIFTED_MAX_SIMILARITY_COND`.
 
-    The Taylor scale does not always rank them right (``random-005``: 0.867 of the limit balanced, 0.789 in
-    the Lyapunov coordinates), so :func:`lifted_tau` tries the second when the first falls short.
+    The Taylor scale is only a heuristic ranking (``random-005``: the balanced coordinates go first and
+    reach 0.976 of the limit; the Lyapunov ones certify 0.999), so :func:`lifted_tau` tries the second
+    when the first falls short of the top value.
     """
     acl = loop.closed_loop_matrix
     t = balance_diagonal(acl)
