@@ -77,6 +77,13 @@ RETRY_CVXPY_STATUSES = (cps.OPTIMAL_INACCURATE, cps.USER_LIMIT, cps.SOLVER_ERROR
 CVXPY_RETRY_SETTINGS: tuple[dict, ...] = ({}, {"equilibrate_enable": False},
                                           {"equilibrate_enable": False, "direct_solve_method": "faer"})
 
+#: Settings of the two-sampler searches (small-gain blocks, two timers): one attempt, for now.  With the
+#: retries the example's small-gain tau* rises from 0.998 s to 1.018 s (a bisection step that ended
+#: ``optimal_inaccurate`` is solved without equilibration); the stored certificates and the README's
+#: numbers derived from them (validation, boundary ratio, front) have to be regenerated before the
+#: two-sampler searches take the retry list.
+BLOCK_RETRY_SETTINGS: tuple[dict, ...] = CVXPY_RETRY_SETTINGS[:1]
+
 
 def worth_retrying(outcome: "SolveOutcome") -> bool:
     """Whether another solver setting may turn ``outcome`` into an accurate answer (a failure, an inaccurate

@@ -44,7 +44,7 @@ import cvxpy as cp
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
-from ._status import CertificateStatus, Margin, margin_of, solve_problem
+from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, margin_of, solve_problem
 
 __all__ = ["UncertainInput", "LinearBlock", "BlockSolution", "solve_block", "best_block", "SmallGainResult",
            "small_gain", "block_margins", "trigger_form", "GRID_SEGMENTS", "DECAY_RATES", "SMALL_GAIN_SLACK"]
@@ -224,7 +224,7 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
         cons.append(0.5 * (jm + jm.T) >> JUMP_MARGIN * (k / N) * eye)
     problem = cp.Problem(cp.Minimize(beta), cons)
     t0 = time.perf_counter()
-    out = solve_problem(problem, f"block {block.name} (tau={tau:.4g}, a={a:.3g})")
+    out = solve_problem(problem, f"block {block.name} (tau={tau:.4g}, a={a:.3g})", BLOCK_RETRY_SETTINGS)
     elapsed = time.perf_counter() - t0
     if out.status is not CertificateStatus.CERTIFIED:
         return BlockSolution(block.name, out.status, out.reason, tau, a, solve_time=elapsed)

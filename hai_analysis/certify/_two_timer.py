@@ -51,7 +51,7 @@ import cvxpy as cp
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
-from ._status import CertificateStatus, Margin, margin_of, solve_problem
+from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, margin_of, solve_problem
 from ._two_block import FLOW_MARGIN, JUMP_MARGIN, PD_MARGIN, LinearBlock
 
 __all__ = ["TwoTimerSystem", "TwoTimerSolution", "TwoTimerLMI", "triangles", "two_timer_margins",
@@ -290,7 +290,8 @@ class TwoTimerLMI:
         n_p, n_c = self.segments
         self._inv_hp.value, self._inv_hc.value, self._a.value = n_p / tau_p, n_c / tau_c, float(a)
         t0 = time.perf_counter()
-        out = solve_problem(self._problem, f"two timers (tau_p={tau_p:.4g}, tau_c={tau_c:.4g}, a={a:.3g})")
+        out = solve_problem(self._problem, f"two timers (tau_p={tau_p:.4g}, tau_c={tau_c:.4g}, a={a:.3g})",
+                            BLOCK_RETRY_SETTINGS)
         elapsed = time.perf_counter() - t0
         if out.status is not CertificateStatus.CERTIFIED:
             return TwoTimerSolution(out.status, out.reason, tau_p, tau_c, a, solve_time=elapsed)
