@@ -151,13 +151,22 @@ def _client(scheduler: Any) -> Iterator[Any]:
     with _children_ignore_sigint():
         cluster = LocalCluster(processes=mode == "processes", dashboard_address=None, silence_logs=_CLUSTER_LOG_LEVEL,
                                **kwargs)
-    with cluster, Client(cluster) as client:
-        try:
-            yield client
-        except KeyboardInterrupt:
-            if mode == "processes":
-                _stop_workers(cluster)
-            raise
+    quiet, old_level = logging.getLogger("distributed"), None
+    try:
+        with cluster, Client(cluster) as client:
+            try:
+                yield client
+            except KeyboardInterrupt:
+                # the workers killed below make the scheduler's comms log CommClosedError tracebacks at INFO
+                # (seen once in CI on stderr of an interrupted sweep); an interrupt is reported by the caller
+                old_level = quiet.level
+                quiet.setLevel(logging.CRITICAL)
+                if mode == "processes":
+                    _stop_workers(cluster)
+                raise
+    finally:
+        if old_level is not None:
+            quiet.setLevel(old_level)
 
 
 def _stop_workers(cluster) -> None:
