@@ -55,12 +55,9 @@ RETRY_SETTINGS: tuple[dict, ...] = ({}, {"equilibrate_enable": False},
 
 def svec_index(d: int) -> np.ndarray:
     """``idx[i, j]`` = position of entry ``(min(i,j), max(i,j))`` in Clarabel's svec of a ``d x d`` matrix."""
+    rows, cols, _ = svec_pairs(d)
     idx = np.empty((d, d), dtype=np.int64)
-    pos = 0
-    for j in range(d):
-        for i in range(j + 1):
-            idx[i, j] = idx[j, i] = pos
-            pos += 1
+    idx[rows, cols] = idx[cols, rows] = np.arange(rows.size)
     return idx
 
 
@@ -107,7 +104,8 @@ def solve_clarabel(P, q, A, b, cones, block: str, retries: tuple[dict, ...] = RE
 
 def solve_once(P, q, A, b, cones, block: str, settings: dict | None = None
                ) -> tuple[SolveOutcome, np.ndarray | None]:
-    """Solve ``min 0.5 x'Px + q'x`` s.t. ``b - A x in cones``; ``(outcome, x)``, ``x`` only when optimal.
+    """Solve ``min 0.5 x'Px + q'x`` s.t. ``b - A x in cones``; ``(outcome, x)``, ``x`` when optimal or
+    ``optimal_inaccurate`` (the latter may guide, never certify), else None.
 
     ``settings`` overrides fields of :class:`clarabel.DefaultSettings` (default: quiet, faer).  An exception
     raised by Clarabel (Rust panics surface as pyo3 ``PanicException``, a ``BaseException``) becomes

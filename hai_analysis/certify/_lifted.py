@@ -267,16 +267,12 @@ def _solve(cells, n: int, eps: float):
 def cell_ratios(cells, P, eps: float) -> np.ndarray:
     """Per cell, ``(lambda_min(-N) - mu) / c`` at the worse end for ``p_bar = 1``: ``>= 1`` where the cell's
     Taylor term is covered (``inf`` for a cell of zero width)."""
+    slack = [float(np.linalg.eigvalsh(M)[0]) - LIFTED_MARGIN_REL for _, M in lifted_lmis(cells, P, 0.0, eps, 0.0)]
     out = []
     for k, cell in enumerate(cells):
         w = 0.5 * (cell.hi - cell.lo)
         c = 0.5 * w * w * cell.c2
-        worst = np.inf
-        for K11, K12 in _ends(cell):
-            top = K11.T @ P + P @ K11 + eps * P
-            off = K12.T @ P
-            N = np.block([[top, off], [off.T, -P]])
-            worst = min(worst, -float(np.linalg.eigvalsh(0.5 * (N + N.T))[-1]) - LIFTED_MARGIN_REL)
+        worst = min(slack[2 * k], slack[2 * k + 1])        # lifted_lmis: the lower and the upper end
         out.append(worst / c if c > 0 else np.inf)
     return np.array(out)
 
