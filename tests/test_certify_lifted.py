@@ -147,7 +147,8 @@ def test_stored_lifted_certificates_reverify(name):
 def test_assembled_cones_are_the_stated_lifted_lmis():
     """b - A x, cone by cone, is svec of I - P and of every matrix of lifted_lmis at p_bar = 1 with the
     Taylor terms times theta and the margin mu (random symmetric P and theta, not a solution: the assembly
-    is affine, so this pins every coefficient); the objective is -theta."""
+    is affine, so this pins every coefficient); the objective is -theta (the variable is theta times the
+    largest Taylor coefficient, for conditioning)."""
     from hai_analysis.certify._clarabel import svec_pairs
     from hai_analysis.certify._lifted import balanced_data, cell_ends, lifted_cells, lifted_lmis
     from hai_analysis.certify._lifted_sdp import LiftedSDP
@@ -161,9 +162,10 @@ def test_assembled_cones_are_the_stated_lifted_lmis():
     M = rng.normal(size=(n, n))
     P = M + M.T
     rows, cols, _ = svec_pairs(n)
-    x = np.concatenate([P[rows, cols], [theta]])
+    x = np.concatenate([P[rows, cols], [theta * sdp.theta_scale]])    # the variable is theta times the scale
     got_P, got_theta = sdp.unpack(x)
-    assert np.array_equal(got_P, P) and got_theta == theta
+    assert np.array_equal(got_P, P) and got_theta == pytest.approx(theta, rel=1e-15)
+    assert sdp.theta_scale == max(e[3] for e in cell_ends(cells, 0.0))
     slack = sdp._b - sdp._A @ x
     scaled = [type(c)(c.lo, c.hi, c.Psi, c.dPsi, theta * c.c2) for c in cells]   # theta times each Taylor term
     want = [np.eye(n) - P] + [Mk for _, Mk in lifted_lmis(scaled, P, 1.0, eps, mu)]
@@ -198,9 +200,11 @@ def test_lifted_tries_the_top_of_the_bisection_first():
     best, trace = lifted_tau(loop, exact, steps=6)
     assert best is not None and len(trace) == 1 and best.tau == exact * (1 - 2.0 ** -6)
     best, trace = lifted_tau(loop, 1.5 * exact, steps=4)     # the top (1.41 x exact) cannot certify
-    assert trace[0].status is not CertificateStatus.CERTIFIED
-    n_coords = len(lifted_coordinates(loop))                 # then a bisection in each coordinate system
-    assert 5 < len(trace) <= 5 * n_coords and n_coords == 2
+    n_coords = len(lifted_coordinates(loop))                 # it is tried in every coordinate system first,
+    top = 1.5 * exact * (1 - 2.0 ** -4)                      # point phase, then with refinement; then a
+    assert n_coords == 2 and [s.tau for s in trace[:4]] == [top] * 4    # bisection runs in each of them
+    assert all(s.status is not CertificateStatus.CERTIFIED for s in trace[:4])
+    assert 4 + 4 < len(trace) <= 4 + 4 * n_coords
     assert best is not None and best.tau < exact
 
 

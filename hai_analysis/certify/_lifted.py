@@ -48,13 +48,14 @@ similarity that makes ``A_cl`` contractive; stored): the claim does not depend o
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 
 from ._hinf import balance_diagonal
-from ._lifted_sdp import LiftedSDP
+from ._lifted_cover import cover_interval
+from ._lifted_sdp import LiftedSDP, PointSDP
 from ._status import CertificateStatus, Margin, margin_of
 
 __all__ = ["LiftedSolution", "lifted_coordinates", "lifted_similarity", "cover", "lifted_cells", "cell_ends", "lifted_lmis", "lifted_feasible", "lifted_tau", "lifted_margins",
@@ -68,6 +69,8 @@ LIFTED_MAX_CELLS = 400
 LIFTED_REFINE_ROUNDS = 8
 #: Largest factor by which one round splits a cell.
 LIFTED_MAX_SPLIT = 32
+#: Rounds of the point-LMI phase (:func:`_point_search`): points added where the covering fails.
+LIFTED_POINT_ROUNDS = 6
 #: Bisection steps on tau in (0, periodic limit).
 LIFTED_BISECTION_STEPS = 10
 #: Once the top of the bisection has failed, it stops when ``hi - lo <= LIFTED_BISECTION_RTOL hi``: each
@@ -107,6 +110,9 @@ class LiftedSolution:
         Decay rate of ``V`` at samples.
     margins : tuple of Margin
     solve_time : float
+    sdp_edges : numpy.ndarray or None
+        The cells of the last SDP solve (where a bisection's next search starts); ``edges`` are those of
+        the certificate, refined further for the solved ``P`` when it was covered in numpy.
     """
 
     status: CertificateStatus
@@ -119,6 +125,7 @@ class LiftedSolution:
     eps: float
     margins: tuple = ()
     solve_time: float = 0.0
+    sdp_edges: np.ndarray | None = None
 
 
 def balanced_data(loop, t=None):
@@ -209,28 +216,47 @@ class Cell:
     c2: float
 
 
+def cell_local(A: np.ndarray, Acl: np.ndarray, lo: float, hi: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """A cell's own data: ``(e_bound, Psi, dPsi)`` with ``e_bound = ||e^{A lo^2}||_F e^{||A||_F (hi^2 - lo^2)}``
+    (at least ``sup ||e^{Au}||`` on the cell) and ``Psi``, ``d Psi/dh`` at the midpoint of ``s``."""
+    a = float(np.linalg.norm(A, "fro"))
+    E_lo = _phis(A, lo * lo)[0]
+    e = float(np.linalg.norm(E_lo, "fro")) * float(np.exp(a * (hi * hi - lo * lo)))
+    m = 0.5 * (lo + hi)
+    _E, p1, p2 = _phis(A, m * m)
+    return e, p1 @ Acl, A @ (p1 - p2) @ Acl
+
+
+def cell_c2(a: float, nacl: float, emax: float, hi: float) -> float:
+    """The second-derivative bound ``c_2`` of a cell with upper end ``hi`` (module docstring), from
+    ``a = ||A||_F``, ``nacl = ||A_cl||_F`` and ``emax``, the running maximum of the cells' ``e_bound``."""
+    d1, d2 = 0.5 * a * emax * nacl, a * a * emax * nacl / 3.0
+    return 4.0 * d1 + 8.0 * hi ** 2 * d2 + 6.0 * hi * d1 + 4.0 * hi ** 3 * d2
+
+
 def lifted_cells(A: np.ndarray, Acl: np.ndarray, edges) -> list[Cell]:
     """The cells of ``edges`` with their midpoint data and second-derivative bounds (module docstring)."""
     edges = np.asarray(edges, float)
     a, nacl = float(np.linalg.norm(A, "fro")), float(np.linalg.norm(Acl, "fro"))
     emax, out = 1.0, []
     for lo, hi in zip(edges[:-1], edges[1:]):
-        E_lo = _phis(A, lo * lo)[0]
-        emax = max(emax, float(np.linalg.norm(E_lo, "fro")) * float(np.exp(a * (hi * hi - lo * lo))))
-        d1, d2 = 0.5 * a * emax * nacl, a * a * emax * nacl / 3.0
-        c2 = 4.0 * d1 + 8.0 * hi ** 2 * d2 + 6.0 * hi * d1 + 4.0 * hi ** 3 * d2
-        m = 0.5 * (lo + hi)
-        _E, p1, p2 = _phis(A, m * m)
-        out.append(Cell(float(lo), float(hi), p1 @ Acl, A @ (p1 - p2) @ Acl, c2))
+        e, Psi, dPsi = cell_local(A, Acl, float(lo), float(hi))
+        emax = max(emax, e)
+        out.append(Cell(float(lo), float(hi), Psi, dPsi, cell_c2(a, nacl, emax, float(hi))))
     return out
 
 
 def _ends(cell: Cell):
     """``(K11, K12)`` pairs at the two ends of the affine part: ``N = [[K11'P + P K11, K12'P], ...]``."""
-    m, w = 0.5 * (cell.lo + cell.hi), 0.5 * (cell.hi - cell.lo)
-    d11 = 2.0 * m * cell.dPsi                     # d/ds Psi(s^2)
-    d12 = cell.Psi + 2.0 * m * m * cell.dPsi      # d/ds [s Psi(s^2)]
-    return [(cell.Psi + sg * w * d11, m * cell.Psi + sg * w * d12) for sg in (-1.0, 1.0)]
+    return affine_ends(cell.lo, cell.hi, cell.Psi, cell.dPsi)
+
+
+def affine_ends(lo: float, hi: float, Psi: np.ndarray, dPsi: np.ndarray):
+    """:func:`_ends` from a cell's edges and midpoint data."""
+    m, w = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    d11 = 2.0 * m * dPsi                # d/ds Psi(s^2)
+    d12 = Psi + 2.0 * m * m * dPsi      # d/ds [s Psi(s^2)]
+    return [(Psi + sg * w * d11, m * Psi + sg * w * d12) for sg in (-1.0, 1.0)]
 
 
 def cell_ends(cells, mu: float = LIFTED_MARGIN_REL):
@@ -305,8 +331,11 @@ def lifted_margins(loop, P, p_bar, t, edges, eps) -> tuple[Margin, ...]:
     return tuple(out)
 
 
-def lifted_feasible(loop, tau: float, edges0=None, t=None) -> LiftedSolution:
-    """The lifted LMIs at ``tau``, refining the cells until they hold or the grid is too fine."""
+def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) -> LiftedSolution:
+    """The lifted LMIs at ``tau``: first ``P`` from point LMIs, covered in numpy (:func:`_point_search`);
+    then, if that fails and ``refine``, the max-theta SDP on cells refined until the bounded LMIs hold (or
+    its ``P`` can be covered) or the grid is too fine (:data:`LIFTED_MAX_CELLS`; slow: one solve over every
+    cell per round)."""
     A, Acl, t = balanced_data(loop, t)
     eps = LIFTED_DECAY_FRACTION * max(-float(np.max(np.linalg.eigvals(Acl).real)), 0.0)
     edges = (np.linspace(0.0, np.sqrt(tau), LIFTED_INITIAL_CELLS + 1) if edges0 is None
@@ -316,6 +345,11 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None) -> LiftedSolution:
     if not eps > 0:
         return LiftedSolution(CertificateStatus.NOT_CERTIFIED, "lifted: A + BKC is not Hurwitz", tau, None, None, t,
                               edges, eps)
+    sol = _point_search(loop, A, Acl, tau, t, edges, eps, t0)
+    if sol.status is CertificateStatus.CERTIFIED:
+        return sol
+    if not refine:
+        return replace(sol, reason=f"lifted: not certified at tau = {tau:.6g}: {sol.reason}")
     for _ in range(LIFTED_REFINE_ROUNDS):
         cells = lifted_cells(A, Acl, edges)
         out, got = _solve(cells, A.shape[0], eps)
@@ -333,8 +367,13 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None) -> LiftedSolution:
                 return LiftedSolution(CertificateStatus.CERTIFIED,
                                       f"lifted: {len(cells)} cells, every LMI holds (theta = {theta:.3g}) with "
                                       f"recomputed margins", tau, P, pb, t, edges, eps, margins,
-                                      time.perf_counter() - t0)
+                                      time.perf_counter() - t0, edges)
             reason = f"recomputed margin of '{bad[0].name}' fails ({bad[0].value:.3e} <= {bad[0].required:.3e})"
+        elif out.status is CertificateStatus.CERTIFIED:
+            sol, _ = _covered(loop, A, Acl, P, tau, t, edges, eps, t0, f"{len(cells)}-cell")
+            if sol.status is CertificateStatus.CERTIFIED:
+                return sol
+            reason = f"theta = {theta:.3g} < 1 on {len(cells)} cells; {sol.reason}"
         else:
             reason = f"theta = {theta:.3g} < 1 ({out.cvxpy_status})"
         edges = _refine(cells, cell_ratios(cells, P, eps))    # an inaccurate point still guides the split
@@ -347,37 +386,90 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None) -> LiftedSolution:
                           solve_time=time.perf_counter() - t0)
 
 
+def _point_search(loop, A, Acl, tau, t, edges, eps, t0) -> LiftedSolution:
+    """The point-LMI phase of :func:`lifted_feasible`: ``P`` from the max-theta SDP on the point LMIs
+    ``M(h_i) + eps P + theta c_2 I <= 0`` at the grid points (:class:`~._lifted_sdp.PointSDP`: ``n`` rows,
+    no Taylor terms, so small and well conditioned; ``c_2`` weights each point by how fast ``N`` can change
+    there), then covered in numpy; where ``P`` fails the point LMI between grid points, or has the least
+    room, the point is added and the SDP solved again."""
+    pts = np.unique(np.asarray(edges, float))
+    sol = None
+    for _ in range(LIFTED_POINT_ROUNDS):
+        cells = lifted_cells(A, Acl, pts)
+        c2 = [cells[0].c2] + [c.c2 for c in cells]              # point i: the cell that ends there
+        points = [(_phis(A, float(s) ** 2)[1] @ Acl, float(s) ** 2, c) for s, c in zip(pts, c2)]
+        out, got = PointSDP(points, A.shape[0], eps, LIFTED_MARGIN_REL).solve("lifted points")
+        if got is None or out.status is not CertificateStatus.CERTIFIED or not got[1] > 0:
+            why = out.reason if got is None else f"theta = {got[1]:.3g} ({out.cvxpy_status})"
+            return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"point LMIs on {pts.size} points: {why}", tau,
+                                  None, None, t, pts, eps, solve_time=time.perf_counter() - t0)
+        sol, more = _covered(loop, A, Acl, got[0], tau, t, pts, eps, t0, f"point-LMI ({pts.size} points)")
+        if sol.status is CertificateStatus.CERTIFIED or not more:
+            return sol
+        pts = np.unique(np.concatenate([pts, more]))
+    return sol
+
+
+def _covered(loop, A, Acl, P, tau, t, edges, eps, t0, grid: str) -> tuple[LiftedSolution, tuple]:
+    """The cells for a fixed, solved ``P``, refined in numpy (:func:`~._lifted_cover.cover_interval`) from
+    ``edges``, and the margins rechecked on them: ``(solution, points where P fails or is tightest)``."""
+    a, nacl = float(np.linalg.norm(A, "fro")), float(np.linalg.norm(Acl, "fro"))
+    pb = float(np.linalg.eigvalsh(P)[-1]) * (1.0 + LIFTED_MARGIN_REL)
+    got = cover_interval(lambda lo, hi: cell_local(A, Acl, lo, hi),
+                         lambda emax, his: [cell_c2(a, nacl, float(e), float(h)) for e, h in zip(emax, his)],
+                         affine_ends, P, pb, eps, LIFTED_MARGIN_REL, edges, LIFTED_SPLIT_TARGET, LIFTED_MAX_SPLIT)
+    if got.edges is None:
+        return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"covering for the P of the {grid} solve: "
+                              f"{got.reason}", tau, None, None, t, edges, eps,
+                              solve_time=time.perf_counter() - t0), got.failed_at
+    margins = lifted_margins(loop, P, pb, t, got.edges, eps)
+    bad = [m for m in margins if not m.ok]
+    if bad:
+        return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"covering for the P of the {grid} solve: "
+                              f"recomputed margin of '{bad[0].name}' fails ({bad[0].value:.3e} <= "
+                              f"{bad[0].required:.3e})", tau, None, None, t, got.edges, eps,
+                              solve_time=time.perf_counter() - t0), ()
+    return LiftedSolution(CertificateStatus.CERTIFIED, f"lifted: {len(got.edges) - 1} cells covered for the P of "
+                          f"the {grid} solve, every LMI holds with recomputed margins", tau,
+                          P, pb, t, got.edges, eps, margins, time.perf_counter() - t0, edges), ()
+
+
 def lifted_tau(loop, tau_max: float, steps: int = LIFTED_BISECTION_STEPS):
     """Largest certified tau by bisection on ``(0, tau_max)``: ``(best solution or None, trace)``.
 
     The bisection's highest possible value, ``(1 - 2^-steps) tau_max`` (every step certified), is tried
-    first: the lifted method usually certifies it (all six loops of ``tightness_table_n4.csv``), and then
-    one feasibility search replaces ``steps`` of them with the same result.  If it fails, the bisection
-    runs from ``tau_max / 2`` for at most ``steps`` steps, until the bracket is below
-    :data:`LIFTED_BISECTION_RTOL` of its upper end.  This is done in the coordinates of
-    :func:`lifted_coordinates` in turn, each search starting above the best tau found so far, until the
-    top value is certified.
+    first, in each of the coordinates of :func:`lifted_coordinates` in turn: the lifted method usually
+    certifies it (all six loops of ``tightness_table_n4.csv``), and then one feasibility search replaces
+    ``steps`` of them with the same result.  Which coordinates suit a loop is not known beforehand
+    (``random-008``: the top fails after 129 s in the balanced ones and certifies in 0.6 s in the Lyapunov
+    ones), hence all tops before any bisection, and in two passes: the point phase alone
+    (``refine=False`` of :func:`lifted_feasible`, under a second in most loops) in every coordinates, then
+    with the slow cell refinement (``random-021``: 68 s failing in the balanced coordinates before 0.4 s
+    certifying in the Lyapunov ones).  If every top fails, the bisection runs from
+    ``tau_max / 2`` for at most ``steps`` steps, until the bracket is below :data:`LIFTED_BISECTION_RTOL` of
+    its upper end, in each coordinates in turn, each starting above the best tau found so far.
     """
-    best, trace = None, []
+    trace = []
     top = float(tau_max) * (1.0 - 2.0 ** -int(steps))
-    for coords in lifted_coordinates(loop):
-        got, more = _bisect(loop, float(tau_max), top, steps, coords, 0.0 if best is None else best.tau)
+    candidates = lifted_coordinates(loop)
+    for refine in (False, True):                 # the cheap point phase in every coordinates first
+        for coords in candidates:
+            sol = lifted_feasible(loop, top, t=coords, refine=refine)
+            trace.append(sol)
+            if sol.status is CertificateStatus.CERTIFIED:
+                return sol, trace
+    best = None
+    for coords in candidates:
+        got, more = _bisect(loop, top, steps, coords, 0.0 if best is None else best.tau)
         trace += more
         if got is not None and (best is None or got.tau > best.tau):
             best = got
-        if best is not None and best.tau >= top:
-            break
     return best, trace
 
 
-def _bisect(loop, hi: float, top: float, steps: int, coords, lo: float):
-    """``top`` first, then bisection on ``(lo, hi)`` in the coordinates ``coords`` (see :func:`lifted_tau`)."""
+def _bisect(loop, hi: float, steps: int, coords, lo: float):
+    """Bisection on ``(lo, hi)`` in the coordinates ``coords`` (see :func:`lifted_tau`)."""
     best, edges, trace = None, None, []
-    sol = lifted_feasible(loop, top, t=coords)
-    trace.append(sol)
-    if sol.status is CertificateStatus.CERTIFIED:
-        return sol, trace
-    hi = top
     for _ in range(steps):
         if hi - lo <= LIFTED_BISECTION_RTOL * hi:
             break
@@ -385,7 +477,7 @@ def _bisect(loop, hi: float, top: float, steps: int, coords, lo: float):
         sol = lifted_feasible(loop, mid, edges, t=coords)
         trace.append(sol)
         if sol.status is CertificateStatus.CERTIFIED:
-            lo, best, edges = mid, sol, sol.edges
+            lo, best, edges = mid, sol, sol.sdp_edges
         else:
             hi = mid
     return best, trace
