@@ -181,7 +181,8 @@ def test_assembled_cones_are_the_stated_lifted_lmis():
 
 def test_refinement_splits_only_the_cells_whose_taylor_term_is_too_large():
     """Cells of ratio >= 1 are kept; a cell of ratio r < 1 becomes ceil(sqrt(1.5 / r)) equal cells."""
-    from hai_analysis.certify._lifted import LIFTED_SPLIT_TARGET, Cell, _refine
+    from hai_analysis.certify._lifted import Cell
+    from hai_analysis.certify._lifted_search import LIFTED_SPLIT_TARGET, _refine
 
     z = np.zeros((1, 1))
     cells = [Cell(0.0, 1.0, z, z, 1.0), Cell(1.0, 2.0, z, z, 1.0), Cell(2.0, 4.0, z, z, 1.0)]
@@ -193,7 +194,8 @@ def test_refinement_splits_only_the_cells_whose_taylor_term_is_too_large():
 
 def test_lifted_tries_the_top_of_the_bisection_first():
     """When (1 - 2^-steps) tau_max certifies, that is the bisection's best value and one search suffices."""
-    from hai_analysis.certify._lifted import lifted_coordinates, lifted_tau
+    from hai_analysis.certify._lifted import lifted_coordinates
+    from hai_analysis.certify._lifted_search import lifted_tau
 
     loop = CLASSIC["zhang2001"]
     exact = exact_periodic_limit(loop)

@@ -5,9 +5,9 @@ import pytest
 
 from hai_analysis.certify import LinearLoop, certify_linear, exact_periodic_limit, verify
 from hai_analysis.certify._corpus import classic_loops
-from hai_analysis.certify._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, LIFTED_MAX_SPLIT,
-                                          LIFTED_SPLIT_TARGET, affine_ends, balanced_data, cell_c2, cell_ends,
-                                          cell_local, cover, lifted_cells, lifted_feasible, lifted_lmis)
+from hai_analysis.certify._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, affine_ends, balanced_data,
+                                          cell_c2, cell_ends, cell_local, cover, lifted_cells, lifted_lmis)
+from hai_analysis.certify._lifted_search import LIFTED_MAX_SPLIT, LIFTED_SPLIT_TARGET, lifted_feasible
 from hai_analysis.certify._lifted_cover import cover_interval
 from hai_analysis.certify._lifted_sdp import LiftedSDP
 from hai_analysis.certify._status import CertificateStatus

@@ -16,7 +16,8 @@ from ._loop import LinearLoop
 from ._periodic import exact_periodic_limit
 from ._status import CertificateStatus, NumericalError, margin_of, solver_record
 from ._tau import closed_form_tau
-from ._lifted import LIFTED_MARGIN_REL, lifted_feasible, lifted_tau
+from ._lifted import LIFTED_MARGIN_REL
+from ._lifted_search import lifted_feasible, lifted_tau
 from ._tight import JUMP_MARGIN, TIMERS, resolve_segments, tight_feasible, tight_tau
 
 __all__ = ["certify_linear", "emulation_data"]
