@@ -260,3 +260,26 @@ def test_coordinates_are_ranked_by_taylor_scale_and_the_balancing_is_kept_for_no
     scales = [_taylor_scale(*balanced_data(tab, c)[:2]) for c in coords]
     assert scales == sorted(scales) and 1 <= len(coords) <= 2
     assert any(c.ndim == 1 for c in coords)           # the diagonal balancing is always a candidate
+
+
+def test_a_loop_that_periodic_sampling_never_destabilises_is_bisected_up_to_the_scan_end():
+    """A = diag(-1, -2), K = -0.1 I: the sampled map is diag(e^{-h} - 0.1 (1 - e^{-h}), e^{-2h} - 0.05 (1 -
+    e^{-2h})), eigenvalues in (-0.1, 1) for every h, so the periodic limit is infinite and the lifted
+    bisection's bracket is the scan end of exact_periodic_limit; the certificate covers nearly all of it,
+    verify accepts it, and the claim holds at sampled intervals."""
+    from hai_analysis.certify._periodic import periodic_scan_end
+
+    loop = LinearLoop(A=np.diag([-1.0, -2.0]), B=np.eye(2), K=-0.1 * np.eye(2), C=np.eye(2), name="always-stable")
+    assert exact_periodic_limit(loop) == np.inf
+    cert = certify_linear(loop, "lifted")
+    end = periodic_scan_end(loop)
+    assert cert.certified and 0.9 * end <= cert.tau_star < end and "scan end" in cert.reason
+    assert verify(cert, loop).accepted
+    c = cert.constants
+    S = np.diag(c["balance"]) if "balance" in c else np.array(c["similarity"])
+    Si = np.linalg.inv(S)
+    P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
+    for h in np.linspace(1e-6, cert.tau_star, 50):
+        G = _gamma(loop, h)
+        gap = G.T @ P @ G - (1.0 - c["eps"] * h) * P
+        assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-12 * np.linalg.norm(P, 2)

@@ -13,7 +13,7 @@ from ._certificate import METHODS, Certificate
 from ._hinf import balance_diagonal, hinf_norm
 from ._lmi import bounded_real_gamma, certify_brl, riccati_brl
 from ._loop import LinearLoop
-from ._periodic import exact_periodic_limit
+from ._periodic import exact_periodic_limit, periodic_scan_end
 from ._status import CertificateStatus, NumericalError, margin_of, solver_record
 from ._tau import closed_form_tau
 from ._lifted import LIFTED_MARGIN_REL
@@ -206,12 +206,13 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
         sol = _numeric("lifted_feasible", lifted_feasible, loop, float(tau))
         trace = [sol]
     else:
-        if not np.isfinite(tau_exact):
-            return _cert(*args, CertificateStatus.NOT_CERTIFIED, "lifted: periodic sampling never lost stability in "
-                         "the scan, so there is no bisection bracket; give --tau", None, tau_exact, {}, {}, (), t0,
-                         0.0)
-        best, trace = _numeric("lifted_tau", lifted_tau, loop, tau_exact)
+        # no loss of periodic stability up to the scan end: the bisection's bracket is the scan end itself
+        bracket = tau_exact if np.isfinite(tau_exact) else periodic_scan_end(loop)
+        best, trace = _numeric("lifted_tau", lifted_tau, loop, bracket)
         sol = best if best is not None else trace[-1]
+        if best is not None and not np.isfinite(tau_exact):
+            sol = replace(sol, reason=f"{sol.reason} (periodic sampling stays stable up to the scan end "
+                          f"{bracket:.6g} s, the bisection's bracket)")
     total = sum(s.solve_time for s in trace)
     constants = {"eps": sol.eps, "p_bar": sol.p_bar, "cells": len(sol.edges) - 1, "edges": sol.edges.tolist(),
                  "margin_rel": LIFTED_MARGIN_REL}

@@ -9,7 +9,7 @@ from scipy.linalg import expm
 
 from ._loop import LinearLoop
 
-__all__ = ["exact_periodic_limit", "discretised_loop_matrix"]
+__all__ = ["exact_periodic_limit", "discretised_loop_matrix", "periodic_scan_end"]
 
 #: Number of scan points on (0, h_max].
 PERIODIC_SCAN_POINTS = 2000
@@ -34,6 +34,14 @@ def discretised_loop_matrix(loop: LinearLoop, h: float) -> np.ndarray:
 
 def _rho(loop: LinearLoop, h: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(discretised_loop_matrix(loop, h)))))
+
+
+def periodic_scan_end(loop: LinearLoop) -> float:
+    """The default end of the scan of :func:`exact_periodic_limit`: :data:`PERIODIC_SCAN_FACTOR` over the
+    fastest mode of ``A + BKC`` or of ``A`` (the largest eigenvalue modulus)."""
+    speed = max(np.max(np.abs(np.linalg.eigvals(loop.closed_loop_matrix))), np.max(np.abs(np.linalg.eigvals(loop.A))),
+                1e-12)
+    return float(PERIODIC_SCAN_FACTOR / speed)
 
 
 def exact_periodic_limit(loop: LinearLoop, h_max: float | None = None) -> float:
@@ -63,8 +71,7 @@ def exact_periodic_limit(loop: LinearLoop, h_max: float | None = None) -> float:
     if np.max(np.linalg.eigvals(acl).real) >= 0:
         return 0.0
     if h_max is None:
-        speed = max(np.max(np.abs(np.linalg.eigvals(acl))), np.max(np.abs(np.linalg.eigvals(loop.A))), 1e-12)
-        h_max = PERIODIC_SCAN_FACTOR / speed
+        h_max = periodic_scan_end(loop)
     grid = np.linspace(h_max / PERIODIC_SCAN_POINTS, h_max, PERIODIC_SCAN_POINTS)
     prev = 0.0
     for h in grid:
