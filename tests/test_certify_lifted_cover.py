@@ -86,3 +86,25 @@ def test_lifted_feasible_certifies_by_covering_and_verify_accepts(coarse):
     assert sol.sdp_edges.size == 9 and sol.edges.size > 9 and all(m.ok for m in sol.margins)
     cert = certify_linear(loop, "lifted", tau=tau)
     assert cert.certified and verify(cert, loop).accepted
+
+
+def test_the_feasibility_form_returns_a_point_above_the_asked_theta(coarse):
+    """PointSDP.solve_feasible(theta_min): Solved, theta >= theta_min, and the point LMIs hold at that theta
+    for its P in numpy (the formulation the point phase falls back to when the max-theta solve is
+    inaccurate); asked above the optimum it is not Solved."""
+    from hai_analysis.certify._lifted import _phis
+    from hai_analysis.certify._lifted_sdp import PointSDP
+
+    loop, A, Acl, eps, tau, edges, P = coarse
+    points = [(_phis(A, s * s)[1] @ Acl, s * s, 1.0 + s) for s in edges]
+    sdp = PointSDP(points, 2, eps, LIFTED_MARGIN_REL)
+    out, (P0, theta) = sdp.solve("test")
+    assert out.status is CertificateStatus.CERTIFIED and theta > 0
+    out, (P1, th1) = sdp.solve_feasible(0.5 * theta, "test")
+    assert out.status is CertificateStatus.CERTIFIED and th1 >= 0.5 * theta * (1 - 1e-7)
+    assert np.linalg.eigvalsh(np.eye(2) - P1)[0] >= -1e-8
+    for Psi, h, c in points:
+        M = Psi.T @ P1 + P1 @ Psi + h * Psi.T @ P1 @ Psi + eps * P1
+        assert np.linalg.eigvalsh(-M - (0.5 * theta * c) * np.eye(2))[0] >= -1e-7
+    out, _ = sdp.solve_feasible(2.0 * theta, "test")
+    assert out.status is not CertificateStatus.CERTIFIED

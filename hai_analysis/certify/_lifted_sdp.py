@@ -123,6 +123,24 @@ class LiftedSDP:
             return out, None
         return out, self.unpack(x)
 
+    def solve_feasible(self, theta_min: float, block: str, retries: tuple[dict, ...] = RETRY_SETTINGS
+                       ) -> tuple[SolveOutcome, tuple[np.ndarray, float] | None]:
+        """The feasibility form: any point with ``theta >= theta_min``, no objective.
+
+        A different formulation for when the max-theta solve ends inaccurate: near its optimum the
+        interior-point method can stall just short of the tolerances (``r083-n22m2``, 22 states: duality gap
+        1e-7 against 1e-8), while a feasibility problem with ``theta_min`` below the optimum has an interior
+        and is solved to full accuracy.  Its point is a candidate like any other (rechecked by the caller).
+        """
+        row = sp.csc_matrix(([-1.0], ([0], [self.n_vars - 1])), shape=(1, self.n_vars))
+        A = sp.vstack([self._A, row], format="csc")
+        b = np.concatenate([self._b, [-float(theta_min) * self.theta_scale]])
+        cones = [*self._cones, clarabel.NonnegativeConeT(1)]
+        out, x = solve_clarabel(self._P, np.zeros(self.n_vars), A, b, cones, block, retries)
+        if x is None or not np.all(np.isfinite(x)):
+            return out, None
+        return out, self.unpack(x)
+
 
 class PointSDP(LiftedSDP):
     """The max-theta SDP on point LMIs in their ``n x n`` form, no Schur complement (``P`` enters

@@ -13,7 +13,8 @@ For one ``tau`` (:func:`lifted_feasible`), in coordinates ``x = S x_b`` chosen f
    eigenvalue tests per cell, a cell of ratio ``r < 1`` split into ``ceil(sqrt(1.5 / r))``).  Where ``P``
    violates the point LMI between grid points, or the covering runs out of cells, that point is added and
    the SDP solved again (at most :data:`LIFTED_POINT_ROUNDS` times).
-2. **Cell phase** (only when the point phase fails and ``refine``): the max-theta SDP over the bounded LMIs of
+2. **Cell phase** (only when the point phase fails, ``refine`` is set and the loop has at most
+   :data:`LIFTED_CELL_PHASE_MAX_STATES` states): the max-theta SDP over the bounded LMIs of
    every cell (:class:`~hai_analysis.certify._lifted_sdp.LiftedSDP`; homogeneous in ``(P, p)``, so ``p = 1``):
    ``theta >= 1`` is a candidate; otherwise its ``P`` is tried in the covering, and cells of ratio below 1 are
    split for the next round.  One solve over hundreds of ``2n``-row cones per round, hence second.
@@ -49,8 +50,14 @@ LIFTED_MAX_CELLS = 400
 LIFTED_REFINE_ROUNDS = 8
 #: Largest factor by which one round splits a cell.
 LIFTED_MAX_SPLIT = 32
+#: Largest state dimension for the cell phase: one of its rounds solves an SDP over hundreds of 2n-row cones
+#: (30-120 s at 7-8 states); above, a failed point phase is the answer.
+LIFTED_CELL_PHASE_MAX_STATES = 8
 #: Rounds of the point-LMI phase (:func:`_point_search`): points added where the covering fails.
 LIFTED_POINT_ROUNDS = 6
+#: When the point SDP ends inaccurate at ``theta``, a point with ``theta >= LIFTED_FEASIBLE_FRACTION theta`` is
+#: asked for in feasibility form (:meth:`~._lifted_sdp.LiftedSDP.solve_feasible`).
+LIFTED_FEASIBLE_FRACTION = 0.5
 #: Bisection steps on tau in (0, periodic limit).
 LIFTED_BISECTION_STEPS = 10
 #: Once the top of the bisection has failed, it stops when ``hi - lo <= LIFTED_BISECTION_RTOL hi``: each
@@ -152,7 +159,7 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
     sol = _point_search(loop, A, Acl, tau, t, edges, eps, t0)
     if sol.status is CertificateStatus.CERTIFIED:
         return sol
-    if not refine:
+    if not refine or A.shape[0] > LIFTED_CELL_PHASE_MAX_STATES:
         return replace(sol, reason=f"lifted: not certified at tau = {tau:.6g}: {sol.reason}")
     for _ in range(LIFTED_REFINE_ROUNDS):
         cells = lifted_cells(A, Acl, edges)
@@ -202,7 +209,13 @@ def _point_search(loop, A, Acl, tau, t, edges, eps, t0) -> LiftedSolution:
         cells = lifted_cells(A, Acl, pts)
         c2 = [cells[0].c2] + [c.c2 for c in cells]              # point i: the cell that ends there
         points = [(_phis(A, float(s) ** 2)[1] @ Acl, float(s) ** 2, c) for s, c in zip(pts, c2)]
-        out, got = PointSDP(points, A.shape[0], eps, LIFTED_MARGIN_REL).solve("lifted points")
+        sdp = PointSDP(points, A.shape[0], eps, LIFTED_MARGIN_REL)
+        out, got = sdp.solve("lifted points")
+        if out.status is not CertificateStatus.CERTIFIED and got is not None and got[1] > 0:
+            first = out      # inaccurate near the optimum: a feasible point below it, in feasibility form
+            out, got = sdp.solve_feasible(LIFTED_FEASIBLE_FRACTION * got[1], "lifted points (feasibility form)")
+            out = replace(out, reason=f"{first.reason}; then {out.reason}") if out.status is not \
+                CertificateStatus.CERTIFIED else out
         if got is None or out.status is not CertificateStatus.CERTIFIED or not got[1] > 0:
             why = out.reason if got is None else f"theta = {got[1]:.3g} ({out.cvxpy_status})"
             return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"point LMIs on {pts.size} points: {why}", tau,
