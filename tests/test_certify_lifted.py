@@ -1,6 +1,7 @@
 """The lifted method: a common quadratic Lyapunov function of the sampled state, gridded soundly."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -283,3 +284,34 @@ def test_a_loop_that_periodic_sampling_never_destabilises_is_bisected_up_to_the_
         G = _gamma(loop, h)
         gap = G.T @ P @ G - (1.0 - c["eps"] * h) * P
         assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-12 * np.linalg.norm(P, 2)
+
+
+#: ``r082-n13m1`` of the completeness corpus (13 states, one input, ``||K||`` about 5e5): ``A + BKC`` is so far
+#: from normal (``sup_t ||e^{A_cl t}||`` about 1e5 in balanced coordinates, Lyapunov solution of condition
+#: number 1e12) that neither the balanced nor the contractive coordinates (condition number above 1e6) work.
+NONNORMAL_13 = Path(__file__).with_name("data") / "nonnormal_13.loop.json"
+
+
+def test_a_strongly_non_normal_loop_is_certified_in_partial_lyapunov_coordinates():
+    """The third candidate, diag(t) X^(-alpha/2) diag(t2), stays within the condition limit that verify
+    enforces and certifies near the periodic limit; the claim holds at sampled intervals."""
+    import json
+
+    from hai_analysis.certify._lifted import LIFTED_MAX_SIMILARITY_COND, lifted_coordinates
+
+    d = json.loads(NONNORMAL_13.read_text())
+    loop = LinearLoop(d["A"], d["B"], d["K"], d["C"], name=d["name"])
+    coords = lifted_coordinates(loop)
+    assert len(coords) == 2 and all(np.linalg.cond(np.diag(c) if c.ndim == 1 else c) <= LIFTED_MAX_SIMILARITY_COND
+                                    for c in coords)
+    cert = certify_linear(loop, "lifted")
+    exact = exact_periodic_limit(loop)
+    assert cert.certified and 0.99 * exact <= cert.tau_star <= exact and verify(cert, loop).accepted
+    S = np.array(cert.constants["similarity"])
+    assert np.linalg.cond(S) > 1e3                      # not a diagonal scaling in disguise
+    Si = np.linalg.inv(S)
+    P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
+    for h in np.linspace(1e-6, cert.tau_star, 40):
+        G = _gamma(loop, h)
+        gap = G.T @ P @ G - (1.0 - cert.constants["eps"] * h) * P
+        assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-9 * np.linalg.norm(P, 2)

@@ -58,6 +58,9 @@ __all__ = ["lifted_coordinates", "lifted_similarity", "cover", "Cell", "cell_loc
 LIFTED_MARGIN_REL = 1e-7
 #: Largest condition number of the Lyapunov similarity of :func:`lifted_similarity` (rounding of ``S^-1 A S``).
 LIFTED_MAX_SIMILARITY_COND = 1e6
+#: The partial Lyapunov similarity of :func:`lifted_coordinates` aims at this fraction of the condition limit's
+#: logarithm.
+LIFTED_PARTIAL_MARGIN = 0.95
 #: Certified decay rate eps of V at samples, as this fraction of the decay rate of A + BKC.
 LIFTED_DECAY_FRACTION = 1e-3
 
@@ -93,6 +96,14 @@ def lifted_coordinates(loop) -> list[np.ndarray]:
       Taylor bound, built from norms, shrinks by as much, and the cells needed with it.  Only when finite
       with condition number at most :data:`LIFTED_MAX_SIMILARITY_COND`.
 
+    * when that similarity is worse conditioned than the limit, ``diag(t) X^(-alpha/2) diag(t2)`` with
+      ``alpha = 0.95 * 2 ln(1e6) / ln(cond X)`` (so that its condition number, about ``cond(X)^(alpha/2)``,
+      stays below the limit): part of the way to contractive coordinates.  A quadratic ``V`` that decreases
+      along the flow has ``cond(P) >= sup_t ||e^{A_cl t}||^2``; on ``r082-n13m1`` and ``r086-n26m1`` of the
+      completeness corpus (``||K||`` about 5e5, transient growth about 1e5 in balanced coordinates) no
+      solver reaches such a ``P``, while these coordinates leave ``P`` and ``S`` about 1e5 each (both
+      certified at 0.999 of the limit).
+
     The Taylor scale is only a heuristic ranking (``random-005``: the balanced coordinates go first and
     reach 0.976 of the limit; the Lyapunov ones certify 0.999), so :func:`lifted_tau` tries the second
     when the first falls short of the top value.
@@ -103,15 +114,32 @@ def lifted_coordinates(loop) -> list[np.ndarray]:
     try:
         Ad = acl * (t[None, :] / t[:, None])
         X = solve_continuous_lyapunov(Ad.T, -np.eye(Ad.shape[0]))
-        R = np.linalg.cholesky(0.5 * (X + X.T)).T
-        S = t[:, None] * np.linalg.inv(R)
-        t2 = balance_diagonal(np.linalg.solve(S, acl @ S))
-        S = S * t2[None, :]
-        if np.all(np.isfinite(S)) and np.linalg.cond(S) <= LIFTED_MAX_SIMILARITY_COND:
+        X = 0.5 * (X + X.T)
+        R = np.linalg.cholesky(X).T
+        S = _rebalanced(acl, t[:, None] * np.linalg.inv(R))
+        if _usable(S):
             out.append((_taylor_scale(*balanced_data(loop, S)[:2]), 1, S))
+        else:                        # too ill-conditioned: part of the way, X^(-alpha/2) (see the docstring)
+            w, U = np.linalg.eigh(X)
+            if w[0] > 0:
+                alpha = min(1.0, LIFTED_PARTIAL_MARGIN * 2.0 * np.log(LIFTED_MAX_SIMILARITY_COND)
+                            / np.log(w[-1] / w[0]))
+                S = _rebalanced(acl, t[:, None] * ((U * w ** (-0.5 * alpha)) @ U.T))
+                if _usable(S):
+                    out.append((_taylor_scale(*balanced_data(loop, S)[:2]), 2, S))
     except (np.linalg.LinAlgError, ValueError):
         pass
     return [c for _, _, c in sorted(out, key=lambda e: (e[0], e[1]))]
+
+
+def _rebalanced(acl: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """``S diag(t2)`` with ``t2`` the diagonal balancing of ``S^-1 A_cl S``."""
+    return S * balance_diagonal(np.linalg.solve(S, acl @ S))[None, :]
+
+
+def _usable(S: np.ndarray) -> bool:
+    """Finite, with condition number at most :data:`LIFTED_MAX_SIMILARITY_COND` (what ``verify`` accepts)."""
+    return bool(np.all(np.isfinite(S))) and np.linalg.cond(S) <= LIFTED_MAX_SIMILARITY_COND
 
 
 def lifted_similarity(loop) -> np.ndarray:
