@@ -54,7 +54,10 @@ from ._status import Margin, margin_of
 __all__ = ["lifted_coordinates", "lifted_similarity", "cover", "Cell", "cell_local", "cell_c2", "lifted_cells",
            "affine_ends", "cell_ends", "lifted_lmis", "lifted_margins", "balanced_data"]
 
-#: Every LMI holds with margin mu * p (relative to P <= p I): room for the rounding of expm.
+#: The search asks every LMI to hold with margin ``mu p`` (relative to ``P <= p I``), ``mu`` this fraction of
+#: the largest eigenvalue modulus of ``A + BKC`` (``M(h)`` is a rate: a margin in absolute units would be
+#: negligible after ``A, B -> 1e6 A, 1e6 B`` and a tenth of the slack after ``1e-6``): room for the rounding
+#: of expm.  ``verify`` rechecks without it.
 LIFTED_MARGIN_REL = 1e-7
 #: Largest condition number of the Lyapunov similarity of :func:`lifted_similarity` (rounding of ``S^-1 A S``).
 LIFTED_MAX_SIMILARITY_COND = 1e6

@@ -109,16 +109,16 @@ class LiftedSolution:
     sdp_edges: np.ndarray | None = None
 
 
-def _solve(cells, n: int, eps: float):
+def _solve(cells, n: int, eps: float, mu: float):
     """Max-theta solve on ``cells`` (:class:`~._lifted_sdp.LiftedSDP`): ``(outcome, (P, theta) or None)``."""
-    sdp = LiftedSDP([e[1:] for e in cell_ends(cells, 0.0)], n, eps, LIFTED_MARGIN_REL)
+    sdp = LiftedSDP([e[1:] for e in cell_ends(cells, 0.0)], n, eps, mu)
     return sdp.solve("lifted")
 
 
-def cell_ratios(cells, P, eps: float) -> np.ndarray:
+def cell_ratios(cells, P, eps: float, mu: float = LIFTED_MARGIN_REL) -> np.ndarray:
     """Per cell, ``(lambda_min(-N) - mu) / c`` at the worse end for ``p_bar = 1``: ``>= 1`` where the cell's
     Taylor term is covered (``inf`` for a cell of zero width)."""
-    slack = [float(np.linalg.eigvalsh(M)[0]) - LIFTED_MARGIN_REL for _, M in lifted_lmis(cells, P, 0.0, eps, 0.0)]
+    slack = [float(np.linalg.eigvalsh(M)[0]) - mu for _, M in lifted_lmis(cells, P, 0.0, eps, 0.0)]
     out = []
     for k, cell in enumerate(cells):
         w = 0.5 * (cell.hi - cell.lo)
@@ -148,7 +148,9 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
     its ``P`` can be covered) or the grid is too fine (:data:`LIFTED_MAX_CELLS`; slow: one solve over every
     cell per round)."""
     A, Acl, t = balanced_data(loop, t)
-    eps = LIFTED_DECAY_FRACTION * max(-float(np.max(np.linalg.eigvals(Acl).real)), 0.0)
+    lam = np.linalg.eigvals(Acl)
+    eps = LIFTED_DECAY_FRACTION * max(-float(np.max(lam.real)), 0.0)
+    mu = LIFTED_MARGIN_REL * float(np.max(np.abs(lam)))     # in units of 1/time, like M(h): scale-free
     edges = (np.linspace(0.0, np.sqrt(tau), LIFTED_INITIAL_CELLS + 1) if edges0 is None
              else np.asarray(edges0, float) * (np.sqrt(tau) / edges0[-1]))
     edges[-1] = cover(tau, edges[-1])
@@ -156,14 +158,14 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
     if not eps > 0:
         return LiftedSolution(CertificateStatus.NOT_CERTIFIED, "lifted: A + BKC is not Hurwitz", tau, None, None, t,
                               edges, eps)
-    sol = _point_search(loop, A, Acl, tau, t, edges, eps, t0)
+    sol = _point_search(loop, A, Acl, tau, t, edges, eps, mu, t0)
     if sol.status is CertificateStatus.CERTIFIED:
         return sol
     if not refine or A.shape[0] > LIFTED_CELL_PHASE_MAX_STATES:
         return replace(sol, reason=f"lifted: not certified at tau = {tau:.6g}: {sol.reason}")
     for _ in range(LIFTED_REFINE_ROUNDS):
         cells = lifted_cells(A, Acl, edges)
-        out, got = _solve(cells, A.shape[0], eps)
+        out, got = _solve(cells, A.shape[0], eps, mu)
         if got is None or not got[1] > 0:
             status = out.status if out.status is not CertificateStatus.CERTIFIED else CertificateStatus.NOT_CERTIFIED
             why = out.reason if got is None else f"theta = {got[1]:.3g}: no P with negative definite point LMIs"
@@ -181,13 +183,13 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
                                       time.perf_counter() - t0, edges)
             reason = f"recomputed margin of '{bad[0].name}' fails ({bad[0].value:.3e} <= {bad[0].required:.3e})"
         elif out.status is CertificateStatus.CERTIFIED:
-            sol, _ = _covered(loop, A, Acl, P, tau, t, edges, eps, t0, f"{len(cells)}-cell")
+            sol, _ = _covered(loop, A, Acl, P, tau, t, edges, eps, mu, t0, f"{len(cells)}-cell")
             if sol.status is CertificateStatus.CERTIFIED:
                 return sol
             reason = f"theta = {theta:.3g} < 1 on {len(cells)} cells; {sol.reason}"
         else:
             reason = f"theta = {theta:.3g} < 1 ({out.cvxpy_status})"
-        edges = _refine(cells, cell_ratios(cells, P, eps))    # an inaccurate point still guides the split
+        edges = _refine(cells, cell_ratios(cells, P, eps, mu))    # an inaccurate point still guides the split
         edges[-1] = cover(tau, edges[-1])
         if len(edges) - 1 > LIFTED_MAX_CELLS:
             reason = f"more than {LIFTED_MAX_CELLS} cells needed (last: {reason})"
@@ -197,7 +199,7 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
                           solve_time=time.perf_counter() - t0)
 
 
-def _point_search(loop, A, Acl, tau, t, edges, eps, t0) -> LiftedSolution:
+def _point_search(loop, A, Acl, tau, t, edges, eps, mu, t0) -> LiftedSolution:
     """The point-LMI phase of :func:`lifted_feasible`: ``P`` from the max-theta SDP on the point LMIs
     ``M(h_i) + eps P + theta c_2 I <= 0`` at the grid points (:class:`~._lifted_sdp.PointSDP`: ``n`` rows,
     no Taylor terms, so small and well conditioned; ``c_2`` weights each point by how fast ``N`` can change
@@ -209,7 +211,7 @@ def _point_search(loop, A, Acl, tau, t, edges, eps, t0) -> LiftedSolution:
         cells = lifted_cells(A, Acl, pts)
         c2 = [cells[0].c2] + [c.c2 for c in cells]              # point i: the cell that ends there
         points = [(_phis(A, float(s) ** 2)[1] @ Acl, float(s) ** 2, c) for s, c in zip(pts, c2)]
-        sdp = PointSDP(points, A.shape[0], eps, LIFTED_MARGIN_REL)
+        sdp = PointSDP(points, A.shape[0], eps, mu)
         out, got = sdp.solve("lifted points")
         if out.status is not CertificateStatus.CERTIFIED and got is not None and got[1] > 0:
             first = out      # inaccurate near the optimum: a feasible point below it, in feasibility form
@@ -220,21 +222,21 @@ def _point_search(loop, A, Acl, tau, t, edges, eps, t0) -> LiftedSolution:
             why = out.reason if got is None else f"theta = {got[1]:.3g} ({out.cvxpy_status})"
             return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"point LMIs on {pts.size} points: {why}", tau,
                                   None, None, t, pts, eps, solve_time=time.perf_counter() - t0)
-        sol, more = _covered(loop, A, Acl, got[0], tau, t, pts, eps, t0, f"point-LMI ({pts.size} points)")
+        sol, more = _covered(loop, A, Acl, got[0], tau, t, pts, eps, mu, t0, f"point-LMI ({pts.size} points)")
         if sol.status is CertificateStatus.CERTIFIED or not more:
             return sol
         pts = np.unique(np.concatenate([pts, more]))
     return sol
 
 
-def _covered(loop, A, Acl, P, tau, t, edges, eps, t0, grid: str) -> tuple[LiftedSolution, tuple]:
+def _covered(loop, A, Acl, P, tau, t, edges, eps, mu, t0, grid: str) -> tuple[LiftedSolution, tuple]:
     """The cells for a fixed, solved ``P``, refined in numpy (:func:`~._lifted_cover.cover_interval`) from
     ``edges``, and the margins rechecked on them: ``(solution, points where P fails or is tightest)``."""
     a, nacl = float(np.linalg.norm(A, "fro")), float(np.linalg.norm(Acl, "fro"))
     pb = float(np.linalg.eigvalsh(P)[-1]) * (1.0 + LIFTED_MARGIN_REL)
     got = cover_interval(lambda lo, hi: cell_local(A, Acl, lo, hi),
                          lambda emax, his: [cell_c2(a, nacl, float(e), float(h)) for e, h in zip(emax, his)],
-                         affine_ends, P, pb, eps, LIFTED_MARGIN_REL, edges, LIFTED_SPLIT_TARGET, LIFTED_MAX_SPLIT)
+                         affine_ends, P, pb, eps, mu, edges, LIFTED_SPLIT_TARGET, LIFTED_MAX_SPLIT)
     if got.edges is None:
         return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"covering for the P of the {grid} solve: "
                               f"{got.reason}", tau, None, None, t, edges, eps,
