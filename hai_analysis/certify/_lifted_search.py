@@ -12,7 +12,11 @@ For one ``tau`` (:func:`lifted_feasible`), in coordinates ``x = S x_b`` chosen f
    refined in numpy until every bounded cell LMI holds (:func:`~._lifted_cover.cover_interval`: two
    eigenvalue tests per cell, a cell of ratio ``r < 1`` split into ``ceil(sqrt(1.5 / r))``).  Where ``P``
    violates the point LMI between grid points, or the covering runs out of cells, that point is added and
-   the SDP solved again (at most :data:`LIFTED_POINT_ROUNDS` times).
+   the SDP solved again (at most :data:`LIFTED_POINT_ROUNDS` times).  A max-theta solve that ends inaccurate
+   with a positive ``theta`` is followed at once by the feasibility form at half that ``theta``
+   (:meth:`~._lifted_sdp.LiftedSDP.solve_feasible`, every retry setting); the other Clarabel settings are
+   tried on the max-theta form only when it gave no usable point (the 30-state loop of the tests: three
+   inaccurate max-theta attempts took 53 s, the feasibility form 4 s).
 2. **Cell phase** (only when the point phase fails, ``refine`` is set and the loop has at most
    :data:`LIFTED_CELL_PHASE_MAX_STATES` states): the max-theta SDP over the bounded LMIs of
    every cell (:class:`~hai_analysis.certify._lifted_sdp.LiftedSDP`; homogeneous in ``(P, p)``, so ``p = 1``):
@@ -36,6 +40,7 @@ import numpy as np
 
 from ._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, _phis, affine_ends, balanced_data, cell_c2, cell_ends,
                       cell_local, cover, lifted_cells, lifted_coordinates, lifted_lmis, lifted_margins)
+from ._clarabel import RETRY_SETTINGS
 from ._lifted_cover import cover_interval
 from ._lifted_sdp import LiftedSDP, PointSDP
 from ._status import CertificateStatus
@@ -212,7 +217,9 @@ def _point_search(loop, A, Acl, tau, t, edges, eps, mu, t0) -> LiftedSolution:
         c2 = [cells[0].c2] + [c.c2 for c in cells]              # point i: the cell that ends there
         points = [(_phis(A, float(s) ** 2)[1] @ Acl, float(s) ** 2, c) for s, c in zip(pts, c2)]
         sdp = PointSDP(points, A.shape[0], eps, mu)
-        out, got = sdp.solve("lifted points")
+        out, got = sdp.solve("lifted points", RETRY_SETTINGS[:1])
+        if out.status is not CertificateStatus.CERTIFIED and not (got is not None and got[1] > 0):
+            out, got = sdp.solve("lifted points", RETRY_SETTINGS[1:])     # no usable point: other settings
         if out.status is not CertificateStatus.CERTIFIED and got is not None and got[1] > 0:
             first = out      # inaccurate near the optimum: a feasible point below it, in feasibility form
             out, got = sdp.solve_feasible(LIFTED_FEASIBLE_FRACTION * got[1], "lifted points (feasibility form)")
