@@ -19,10 +19,11 @@ Methods: the closed form on every loop; the tight method on every loop whose red
 most 24 rows (in a seeded random order, each solve under ``--tight-timeout`` and all of them under
 ``--tight-budget``: what the budget leaves is recorded "skipped (budget)"), and on at most
 ``--big-tight`` loops of 25-40 rows (the others "skipped (cost)"); lifted (``--methods ... lifted``) on
-loops with at most 8 states.  Every certified certificate is rechecked by
-:func:`~hai_analysis.certify.verify`.  Each attempt runs in a forked child with a wall-time limit: a
-child that raises anything but ParameterError is a "crash" (message and traceback recorded), one that
-dies is a "crash" too, one that runs out of time a "timeout".
+every loop (at most ``LIFTED_MAX_STATES`` states; ``--resume --methods lifted`` keeps the other methods'
+rows).  Every certified certificate is rechecked by :func:`~hai_analysis.certify.verify`.  Each attempt
+runs in a forked child with a wall-time limit: a child that raises anything but ParameterError is a
+"crash" (message and traceback recorded), one that dies is a "crash" too, one that runs out of time a
+"timeout".
 
 Output: one row per (loop, method) in ``completeness_corpus.csv`` and the summary in
 ``completeness_corpus.md``, both rewritten atomically after every attempt (a killed run keeps what it
@@ -58,7 +59,7 @@ BANDS = (("2-8", 60, (2, 8), 3), ("9-16", 25, (9, 16), 4), ("17-30", 15, (17, 30
 TIME_SCALES = (1e-6, 1e-3, 1e3, 1e6)
 #: Coordinate scalings: name -> half-width of the exponent range of T's diagonal.
 COORD_SCALES = {"coord-1e3": 3.0, "coord-1e6": 6.0}
-LIFTED_MAX_STATES = 8
+LIFTED_MAX_STATES = 30
 #: A certificate may exceed the exact limit carried from the base loop by this relative amount (rounding of
 #: the variant's own exact limit) before it counts as "above exact_ref"; against the variant's own computed
 #: exact limit the test is strict.
@@ -377,8 +378,8 @@ def main(argv=None) -> int:
     corpus = build_corpus(a.seed, a.scaled, a.quick)
     done = {}
     if a.resume and csv_path.exists():
-        for r in read_csv(csv_path):
-            if not _is_skip(r["status"]):
+        for r in read_csv(csv_path):       # a method not asked for keeps all its rows, skips included
+            if not _is_skip(r["status"]) or r["method"] not in a.methods:
                 done[(r["loop"], r["method"])] = r
     info = {}
     for e in corpus:
@@ -398,7 +399,8 @@ def main(argv=None) -> int:
         else:
             r["exact_ref"] = r["exact"]
     rows: dict[tuple[str, str], dict] = {}
-    order = [(e.loop.name, m) for m in a.methods for e in corpus]
+    kept = {m for _, m in done}
+    order = [(e.loop.name, m) for m in METHODS if m in a.methods or m in kept for e in corpus]
     for key in order:
         rows[key] = {**info[key[0]], "method": key[1], "status": "pending"}
     for key, r in done.items():
@@ -438,7 +440,7 @@ def main(argv=None) -> int:
             key = (e.loop.name, "closed-form")
             if pending(key):
                 record(key, run_attempt(e.loop, "closed-form", a.cf_timeout))
-    # lifted: loops with at most 8 states
+    # lifted: every loop (LIFTED_MAX_STATES)
     if "lifted" in a.methods:
         for e in corpus:
             key = (e.loop.name, "lifted")
