@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
+from sampled_map import sampled_map
 
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
 from hai_analysis.certify._corpus import classic_loops
@@ -14,32 +14,29 @@ from hai_analysis.certify._status import CertificateStatus
 CLASSIC = classic_loops()
 
 
+def _similarity(cert, n):
+    """The certificate's ``S`` (``x = S x_b``) as one matrix, from its stored factors."""
+    from hai_analysis.certify._lifted_coords import LiftedCoordinates
+
+    return LiftedCoordinates.from_constants(cert.constants, n).matrix
+
+
 @pytest.fixture(scope="module")
 def tabuada():
     loop = CLASSIC["tabuada2007"]
     return loop, certify_linear(loop, "lifted")
 
 
-def _gamma(loop, h):
-    """x(t_k + h) = Gamma(h) x(t_k) for the ZOH loop, computed independently of the method's code."""
-    n, m = loop.n_states, loop.B.shape[1]
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = loop.A, loop.B
-    E = expm(M * h)
-    return E[:n, :n] + E[:n, n:] @ loop.K @ loop.C
-
-
 def test_the_certified_claim_holds_at_many_sampled_intervals(tabuada):
     """V(Gamma(h) x) <= (1 - eps h) V(x) for h in (0, tau*], checked as a matrix inequality at 400 h."""
     loop, cert = tabuada
     assert cert.certified
-    t = np.array(cert.constants["balance"])
-    Pb = np.array(cert.lyapunov["P"])
-    P = np.diag(1 / t) @ Pb @ np.diag(1 / t)               # V = x_b' P_b x_b, x_b = diag(t)^-1 x
+    Si = np.linalg.inv(_similarity(cert, 2))
+    P = Si.T @ np.array(cert.lyapunov["P"]) @ Si            # V = x_b' P_b x_b, x_b = S^-1 x
     eps, tau = cert.constants["eps"], cert.tau_star
     rng = np.random.default_rng(0)
     for h in np.concatenate([rng.uniform(0, tau, 396), [1e-9, 1e-4, 0.5 * tau, tau]]):
-        G = _gamma(loop, h)
+        G = sampled_map(loop, h)
         gap = G.T @ P @ G - (1.0 - eps * h) * P
         assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-12 * np.linalg.norm(P, 2)
 
@@ -228,14 +225,13 @@ def test_a_non_normal_loop_is_certified_near_its_limit_in_lyapunov_coordinates(n
     loop, cert = nonnormal
     exact = exact_periodic_limit(loop)
     assert cert.certified and cert.tau_star >= 0.99 * exact and cert.tau_star <= exact
-    S = np.array(cert.constants["similarity"])
-    assert S.shape == (5, 5) and "balance" not in cert.constants and verify(cert, loop).accepted
+    assert np.array(cert.constants["similarity"]).shape == (5, 5) and verify(cert, loop).accepted
     # the claim itself, independently of the method's code: V = x_b' P x_b with x = S x_b
-    Si = np.linalg.inv(S)
+    Si = np.linalg.inv(_similarity(cert, 5))
     P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
     eps = cert.constants["eps"]
     for h in np.linspace(1e-6, cert.tau_star, 60):
-        G = _gamma(loop, h)
+        G = sampled_map(loop, h)
         gap = G.T @ P @ G - (1.0 - eps * h) * P
         assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-12 * np.linalg.norm(P, 2)
 
@@ -254,13 +250,13 @@ def test_an_edited_similarity_is_rejected(nonnormal):
 
 
 def test_coordinates_are_ranked_by_taylor_scale_and_the_balancing_is_kept_for_normal_loops():
-    from hai_analysis.certify._lifted import _taylor_scale, balanced_data, lifted_coordinates
+    from hai_analysis.certify._lifted_coords import balanced_data, lifted_coordinates, taylor_scale
 
     tab = CLASSIC["tabuada2007"]
     coords = lifted_coordinates(tab)
-    scales = [_taylor_scale(*balanced_data(tab, c)[:2]) for c in coords]
+    scales = [taylor_scale(*balanced_data(tab, c)[:2]) for c in coords]
     assert scales == sorted(scales) and 1 <= len(coords) <= 2
-    assert any(c.ndim == 1 for c in coords)           # the diagonal balancing is always a candidate
+    assert any(c.dense is None for c in coords)        # the diagonal balancing is always a candidate
 
 
 def test_a_loop_that_periodic_sampling_never_destabilises_is_bisected_up_to_the_scan_end():
@@ -277,11 +273,10 @@ def test_a_loop_that_periodic_sampling_never_destabilises_is_bisected_up_to_the_
     assert cert.certified and 0.9 * end <= cert.tau_star < end and "scan end" in cert.reason
     assert verify(cert, loop).accepted
     c = cert.constants
-    S = np.diag(c["balance"]) if "balance" in c else np.array(c["similarity"])
-    Si = np.linalg.inv(S)
+    Si = np.linalg.inv(_similarity(cert, 2))
     P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
     for h in np.linspace(1e-6, cert.tau_star, 50):
-        G = _gamma(loop, h)
+        G = sampled_map(loop, h)
         gap = G.T @ P @ G - (1.0 - c["eps"] * h) * P
         assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-12 * np.linalg.norm(P, 2)
 
@@ -297,21 +292,20 @@ def test_a_strongly_non_normal_loop_is_certified_in_partial_lyapunov_coordinates
     enforces and certifies near the periodic limit; the claim holds at sampled intervals."""
     import json
 
-    from hai_analysis.certify._lifted import LIFTED_MAX_SIMILARITY_COND, lifted_coordinates
+    from hai_analysis.certify._lifted_coords import LIFTED_MAX_SIMILARITY_COND, lifted_coordinates
 
     d = json.loads(NONNORMAL_13.read_text())
     loop = LinearLoop(d["A"], d["B"], d["K"], d["C"], name=d["name"])
     coords = lifted_coordinates(loop)
-    assert len(coords) == 2 and all(np.linalg.cond(np.diag(c) if c.ndim == 1 else c) <= LIFTED_MAX_SIMILARITY_COND
+    assert len(coords) == 2 and all(c.dense is None or np.linalg.cond(c.dense) <= LIFTED_MAX_SIMILARITY_COND
                                     for c in coords)
     cert = certify_linear(loop, "lifted")
     exact = exact_periodic_limit(loop)
     assert cert.certified and 0.99 * exact <= cert.tau_star <= exact and verify(cert, loop).accepted
-    S = np.array(cert.constants["similarity"])
-    assert np.linalg.cond(S) > 1e3                      # not a diagonal scaling in disguise
-    Si = np.linalg.inv(S)
+    assert np.linalg.cond(np.array(cert.constants["similarity"])) > 1e3    # not a diagonal scaling in disguise
+    Si = np.linalg.inv(_similarity(cert, 13))
     P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
     for h in np.linspace(1e-6, cert.tau_star, 40):
-        G = _gamma(loop, h)
+        G = sampled_map(loop, h)
         gap = G.T @ P @ G - (1.0 - cert.constants["eps"] * h) * P
         assert np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] <= 1e-9 * np.linalg.norm(P, 2)

@@ -216,12 +216,8 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
     total = sum(s.solve_time for s in trace)
     constants = {"eps": sol.eps, "p_bar": sol.p_bar, "cells": len(sol.edges) - 1, "edges": sol.edges.tolist(),
                  "margin_rel": LIFTED_MARGIN_REL}
-    if sol.t.ndim == 1:
-        constants.update(balance=sol.t.tolist(),
-                         V="x' P x in balanced coordinates x_b = diag(balance)^-1 x, at sampling instants")
-    else:
-        constants.update(similarity=sol.t.tolist(),
-                         V="x' P x in coordinates x_b = similarity^-1 x, at sampling instants")
+    constants.update(sol.t.to_constants(), V="x_b' P x_b at sampling instants, x = S x_b with S = diag(balance) "
+                     "similarity diag(balance_right) (the factors present); edges on s = sqrt(h / time_unit)")
     if sol.status is not CertificateStatus.CERTIFIED:
         return _cert(*args, sol.status, sol.reason if tau is not None else
                      f"lifted: no tau in the bisection certified; last: {sol.reason}", None, tau_exact,

@@ -35,9 +35,10 @@ derivative through ``d^k/dh^k phi_1(Ah) = int_0^1 (A r)^k e^{A h r} dr``, so
 grid values and the growth ``e^{||A|| du}`` inside each cell (Frobenius norms, which bound the
 spectral ones); then, by the chain rule in ``s``,
 ``c_2 = 4 d_1 + 8 s^2 d_2 + 6 s d_1 + 4 s^3 d_2`` at the cell's upper end (``d_k`` the bounds above).
-Everything is done in coordinates ``x = S x_b`` chosen for a small Taylor bound
-(:func:`lifted_similarity`: a diagonal balancing of ``A_cl``, or a Lyapunov similarity that makes ``A_cl``
-contractive; stored): the claim does not depend on coordinates.  The search for ``P`` and ``tau``:
+Everything is done in coordinates ``x = S x_b`` and a unit of time chosen for a small Taylor bound
+(:mod:`~hai_analysis.certify._lifted_coords`: a diagonal balancing of ``A_cl`` or a Lyapunov similarity that
+makes ``A_cl`` contractive, and a power of two near ``tau``; stored): the claim depends on neither.  The
+functions below take ``A``, ``A_cl``, ``eps`` and ``h`` in that unit.  The search for ``P`` and ``tau``:
 :mod:`hai_analysis.certify._lifted_search`.
 """
 
@@ -46,108 +47,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm, solve_continuous_lyapunov
+from scipy.linalg import expm
 
-from ._hinf import balance_diagonal
+from ._lifted_coords import LIFTED_MAX_SIMILARITY_COND, balanced_data, lifted_coordinates, lifted_similarity
 from ._status import Margin, margin_of
 
 __all__ = ["lifted_coordinates", "lifted_similarity", "cover", "Cell", "cell_local", "cell_c2", "lifted_cells",
-           "affine_ends", "cell_ends", "lifted_lmis", "lifted_margins", "balanced_data"]
+           "affine_ends", "cell_ends", "lifted_lmis", "lifted_margins", "balanced_data",
+           "LIFTED_MAX_SIMILARITY_COND"]
 
 #: The search asks every LMI to hold with margin ``mu p`` (relative to ``P <= p I``), ``mu`` this fraction of
 #: the largest eigenvalue modulus of ``A + BKC`` (``M(h)`` is a rate: a margin in absolute units would be
 #: negligible after ``A, B -> 1e6 A, 1e6 B`` and a tenth of the slack after ``1e-6``): room for the rounding
 #: of expm.  ``verify`` rechecks without it.
 LIFTED_MARGIN_REL = 1e-7
-#: Largest condition number of the Lyapunov similarity of :func:`lifted_similarity` (rounding of ``S^-1 A S``).
-LIFTED_MAX_SIMILARITY_COND = 1e6
-#: The partial Lyapunov similarity of :func:`lifted_coordinates` aims at this fraction of the condition limit's
-#: logarithm.
-LIFTED_PARTIAL_MARGIN = 0.95
 #: Certified decay rate eps of V at samples, as this fraction of the decay rate of A + BKC.
 LIFTED_DECAY_FRACTION = 1e-3
-
-
-def balanced_data(loop, t=None):
-    """``(A_b, A_cl_b, t)``: the loop's ``A`` and ``A + BKC`` in the method's coordinates ``x = S x_b``.
-
-    ``t`` is either a vector (``S = diag(t)``, the balancing of earlier certificates) or the matrix ``S``
-    itself; ``None`` chooses it (:func:`lifted_similarity`).
-    """
-    acl = loop.closed_loop_matrix
-    t = lifted_similarity(loop) if t is None else np.asarray(t, float)
-    if t.ndim == 1:
-        return loop.A * (t[None, :] / t[:, None]), acl * (t[None, :] / t[:, None]), t
-    return np.linalg.solve(t, loop.A @ t), np.linalg.solve(t, acl @ t), t
-
-
-def _taylor_scale(A: np.ndarray, Acl: np.ndarray) -> float:
-    """``||A||_F ||A_cl||_F (1 + ||A||_F)``: how the Taylor coefficient ``c_2`` grows with the coordinates."""
-    a = float(np.linalg.norm(A, "fro"))
-    return a * float(np.linalg.norm(Acl, "fro")) * (1.0 + a)
-
-
-def lifted_coordinates(loop) -> list[np.ndarray]:
-    """Candidate coordinates ``x = S x_b`` of the search, the smaller Taylor scale (:func:`_taylor_scale`)
-    first.
-
-    * ``diag(t)``, the diagonal balancing of ``A + BKC`` (:func:`~._hinf.balance_diagonal`), returned as the
-      vector ``t``;
-    * ``diag(t) R^-1 diag(t2)``: with ``X = R'R`` the solution of ``A_d'X + X A_d = -I`` for the balanced
-      ``A_d``, ``z = R x_d`` makes ``A + BKC`` contractive (``d|z|^2/dt = -|x_d|^2``), then balanced again.
-      For a strongly non-normal ``A + BKC`` (``random-007``: ``||A_cl||_F`` 87.7 balanced, 8.9 here) the
-      Taylor bound, built from norms, shrinks by as much, and the cells needed with it.  Only when finite
-      with condition number at most :data:`LIFTED_MAX_SIMILARITY_COND`.
-
-    * when that similarity is worse conditioned than the limit, ``diag(t) X^(-alpha/2) diag(t2)`` with
-      ``alpha = 0.95 * 2 ln(1e6) / ln(cond X)`` (so that its condition number, about ``cond(X)^(alpha/2)``,
-      stays below the limit): part of the way to contractive coordinates.  A quadratic ``V`` that decreases
-      along the flow has ``cond(P) >= sup_t ||e^{A_cl t}||^2``; on ``r082-n13m1`` and ``r086-n26m1`` of the
-      completeness corpus (``||K||`` about 5e5, transient growth about 1e5 in balanced coordinates) no
-      solver reaches such a ``P``, while these coordinates leave ``P`` and ``S`` about 1e5 each (both
-      certified at 0.999 of the limit).
-
-    The Taylor scale is only a heuristic ranking (``random-005``: the balanced coordinates go first and
-    reach 0.976 of the limit; the Lyapunov ones certify 0.999), so :func:`lifted_tau` tries the second
-    when the first falls short of the top value.
-    """
-    acl = loop.closed_loop_matrix
-    t = balance_diagonal(acl)
-    out = [(_taylor_scale(*balanced_data(loop, t)[:2]), 0, t)]
-    try:
-        Ad = acl * (t[None, :] / t[:, None])
-        X = solve_continuous_lyapunov(Ad.T, -np.eye(Ad.shape[0]))
-        X = 0.5 * (X + X.T)
-        R = np.linalg.cholesky(X).T
-        S = _rebalanced(acl, t[:, None] * np.linalg.inv(R))
-        if _usable(S):
-            out.append((_taylor_scale(*balanced_data(loop, S)[:2]), 1, S))
-        else:                        # too ill-conditioned: part of the way, X^(-alpha/2) (see the docstring)
-            w, U = np.linalg.eigh(X)
-            if w[0] > 0:
-                alpha = min(1.0, LIFTED_PARTIAL_MARGIN * 2.0 * np.log(LIFTED_MAX_SIMILARITY_COND)
-                            / np.log(w[-1] / w[0]))
-                S = _rebalanced(acl, t[:, None] * ((U * w ** (-0.5 * alpha)) @ U.T))
-                if _usable(S):
-                    out.append((_taylor_scale(*balanced_data(loop, S)[:2]), 2, S))
-    except (np.linalg.LinAlgError, ValueError):
-        pass
-    return [c for _, _, c in sorted(out, key=lambda e: (e[0], e[1]))]
-
-
-def _rebalanced(acl: np.ndarray, S: np.ndarray) -> np.ndarray:
-    """``S diag(t2)`` with ``t2`` the diagonal balancing of ``S^-1 A_cl S``."""
-    return S * balance_diagonal(np.linalg.solve(S, acl @ S))[None, :]
-
-
-def _usable(S: np.ndarray) -> bool:
-    """Finite, with condition number at most :data:`LIFTED_MAX_SIMILARITY_COND` (what ``verify`` accepts)."""
-    return bool(np.all(np.isfinite(S))) and np.linalg.cond(S) <= LIFTED_MAX_SIMILARITY_COND
-
-
-def lifted_similarity(loop) -> np.ndarray:
-    """The first of :func:`lifted_coordinates` (the smaller Taylor scale)."""
-    return lifted_coordinates(loop)[0]
 
 
 def cover(tau: float, end: float) -> float:
@@ -249,15 +164,16 @@ def lifted_lmis(cells, P, p_bar, eps: float, mu: float = LIFTED_MARGIN_REL):
     return out
 
 
-def lifted_margins(loop, P, p_bar, t, edges, eps) -> tuple[Margin, ...]:
+def lifted_margins(loop, P, p_bar, coords, edges, eps) -> tuple[Margin, ...]:
     """Every asserted inequality recomputed from the loop (eigenvalues, :func:`margin_of`).
 
     ``p_bar`` is the bound the certificate claims (``P < p_bar I``, strictly); the cell LMIs are
-    rechecked with it and without the solver's margin ``mu``.
+    rechecked with it and without the solver's margin ``mu``.  ``coords`` are the
+    :class:`~._lifted_coords.LiftedCoordinates` (``edges`` on ``s = sqrt(h / unit)``), ``eps`` per second.
     """
-    A, Acl, _ = balanced_data(loop, t)
+    A, Acl, coords = balanced_data(loop, coords)
     P = np.asarray(P, float)
     out = [margin_of("P > 0", P), margin_of("p_bar I - P > 0", p_bar * np.eye(P.shape[0]) - P)]
-    for name, M in lifted_lmis(lifted_cells(A, Acl, edges), P, p_bar, eps, mu=0.0):
+    for name, M in lifted_lmis(lifted_cells(A, Acl, edges), P, p_bar, eps * coords.unit, mu=0.0):
         out.append(margin_of(name, M))
     return tuple(out)

@@ -38,8 +38,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, _phis, affine_ends, balanced_data, cell_c2, cell_ends,
-                      cell_local, cover, lifted_cells, lifted_coordinates, lifted_lmis, lifted_margins)
+from ._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, _phis, affine_ends, cell_c2, cell_ends, cell_local,
+                      cover, lifted_cells, lifted_lmis, lifted_margins)
+from ._lifted_coords import balanced_data, lifted_coordinates, lifted_similarity, time_unit
 from ._clarabel import RETRY_SETTINGS
 from ._lifted_cover import cover_interval
 from ._lifted_sdp import LiftedSDP, PointSDP
@@ -87,13 +88,13 @@ class LiftedSolution:
         In the method's coordinates (``x_b = S^-1 x``).
     p_bar : float or None
         ``P <= p_bar I``.
-    t : numpy.ndarray
-        The coordinates ``x = S x_b``: the diagonal of ``S`` (vector) or ``S`` (matrix), see
-        :func:`lifted_similarity`.
+    t : LiftedCoordinates
+        The coordinates ``x = S x_b`` and the time unit ``u``
+        (:class:`~hai_analysis.certify._lifted_coords.LiftedCoordinates`).
     edges : numpy.ndarray
-        Cell edges on ``[0, sqrt(tau)]``.
+        Cell edges on ``[0, sqrt(tau / u)]``.
     eps : float
-        Decay rate of ``V`` at samples.
+        Decay rate of ``V`` at samples, per second.
     margins : tuple of Margin
     solve_time : float
     sdp_edges : numpy.ndarray or None
@@ -106,7 +107,7 @@ class LiftedSolution:
     tau: float
     P: np.ndarray | None
     p_bar: float | None
-    t: np.ndarray
+    t: object
     edges: np.ndarray
     eps: float
     margins: tuple = ()
@@ -151,14 +152,26 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
     """The lifted LMIs at ``tau``: first ``P`` from point LMIs, covered in numpy (:func:`_point_search`);
     then, if that fails and ``refine``, the max-theta SDP on cells refined until the bounded LMIs hold (or
     its ``P`` can be covered) or the grid is too fine (:data:`LIFTED_MAX_CELLS`; slow: one solve over every
-    cell per round)."""
+    cell per round).
+
+    ``t`` are the coordinates and time unit (:class:`~._lifted_coords.LiftedCoordinates`; by default the
+    first of :func:`~._lifted_coords.lifted_coordinates` in the unit :func:`~._lifted_coords.time_unit` of
+    ``tau``); ``edges0`` a grid on ``s = sqrt(h / u)`` to start from, rescaled to ``tau``.
+    """
+    sol = _feasible(loop, tau, edges0, lifted_similarity(loop, time_unit(tau)) if t is None else t, refine)
+    return replace(sol, eps=sol.eps / sol.t.unit)          # the search works in the unit, eps is per second
+
+
+def _feasible(loop, tau: float, edges0, t, refine: bool) -> LiftedSolution:
+    """:func:`lifted_feasible` in the time unit ``t.unit`` (``eps`` of the result per unit)."""
     A, Acl, t = balanced_data(loop, t)
+    tau_u = tau / t.unit                                    # exact: the unit is a power of two
     lam = np.linalg.eigvals(Acl)
     eps = LIFTED_DECAY_FRACTION * max(-float(np.max(lam.real)), 0.0)
     mu = LIFTED_MARGIN_REL * float(np.max(np.abs(lam)))     # in units of 1/time, like M(h): scale-free
-    edges = (np.linspace(0.0, np.sqrt(tau), LIFTED_INITIAL_CELLS + 1) if edges0 is None
-             else np.asarray(edges0, float) * (np.sqrt(tau) / edges0[-1]))
-    edges[-1] = cover(tau, edges[-1])
+    edges = (np.linspace(0.0, np.sqrt(tau_u), LIFTED_INITIAL_CELLS + 1) if edges0 is None
+             else np.asarray(edges0, float) * (np.sqrt(tau_u) / edges0[-1]))
+    edges[-1] = cover(tau_u, edges[-1])
     t0, reason = time.perf_counter(), ""
     if not eps > 0:
         return LiftedSolution(CertificateStatus.NOT_CERTIFIED, "lifted: A + BKC is not Hurwitz", tau, None, None, t,
@@ -179,7 +192,7 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
         P, theta = got
         if out.status is CertificateStatus.CERTIFIED and theta >= 1.0:
             pb = float(np.linalg.eigvalsh(P)[-1]) * (1.0 + LIFTED_MARGIN_REL)   # the claimed P < p_bar I
-            margins = lifted_margins(loop, P, pb, t, edges, eps)
+            margins = lifted_margins(loop, P, pb, t, edges, eps / t.unit)
             bad = [m for m in margins if not m.ok]
             if not bad:
                 return LiftedSolution(CertificateStatus.CERTIFIED,
@@ -195,7 +208,7 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
         else:
             reason = f"theta = {theta:.3g} < 1 ({out.cvxpy_status})"
         edges = _refine(cells, cell_ratios(cells, P, eps, mu))    # an inaccurate point still guides the split
-        edges[-1] = cover(tau, edges[-1])
+        edges[-1] = cover(tau_u, edges[-1])
         if len(edges) - 1 > LIFTED_MAX_CELLS:
             reason = f"more than {LIFTED_MAX_CELLS} cells needed (last: {reason})"
             break
@@ -248,7 +261,7 @@ def _covered(loop, A, Acl, P, tau, t, edges, eps, mu, t0, grid: str) -> tuple[Li
         return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"covering for the P of the {grid} solve: "
                               f"{got.reason}", tau, None, None, t, edges, eps,
                               solve_time=time.perf_counter() - t0), got.failed_at
-    margins = lifted_margins(loop, P, pb, t, got.edges, eps)
+    margins = lifted_margins(loop, P, pb, t, got.edges, eps / t.unit)
     bad = [m for m in margins if not m.ok]
     if bad:
         return LiftedSolution(CertificateStatus.NOT_CERTIFIED, f"covering for the P of the {grid} solve: "
@@ -277,7 +290,7 @@ def lifted_tau(loop, tau_max: float, steps: int = LIFTED_BISECTION_STEPS):
     """
     trace = []
     top = float(tau_max) * (1.0 - 2.0 ** -int(steps))
-    candidates = lifted_coordinates(loop)
+    candidates = lifted_coordinates(loop, time_unit(top))     # one unit for the whole bisection
     for refine in (False, True):                 # the cheap point phase in every coordinates first
         for coords in candidates:
             sol = lifted_feasible(loop, top, t=coords, refine=refine)

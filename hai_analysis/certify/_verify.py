@@ -158,30 +158,34 @@ def _tight_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
 def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
     from fractions import Fraction
 
-    from ._lifted import LIFTED_MAX_SIMILARITY_COND, balanced_data, lifted_cells, lifted_lmis
+    from ._lifted import balanced_data, lifted_cells, lifted_lmis
+    from ._lifted_coords import LiftedCoordinates
 
     c = cert.constants
+    n, tau = loop.n_states, float(cert.tau_star)
     try:
         P = np.array(cert.lyapunov["P"], dtype=float)
-        t = np.array(c["similarity"] if "similarity" in c else c["balance"], dtype=float)
         edges = np.array(c["edges"], dtype=float)
         eps, p_bar = float(c["eps"]), float(c["p_bar"])
     except (KeyError, TypeError, ValueError) as exc:
-        return [Check("lifted certificate data", False, "P, balance or similarity, edges, eps, p_bar",
+        return [Check("lifted certificate data", False, "P, edges, eps, p_bar",
                       f"witness: missing or malformed entry ({type(exc).__name__}: {exc})")]
-    n, tau = loop.n_states, float(cert.tau_star)
-    coords_ok = (t.shape == (n,) and bool(np.all(t > 0))) or (
-        t.shape == (n, n) and bool(np.all(np.isfinite(t))) and np.linalg.cond(t) <= LIFTED_MAX_SIMILARITY_COND)
-    ok = (P.shape == (n, n) and coords_ok and np.all(np.isfinite(t)) and edges.ndim == 1
-          and edges.size >= 2 and edges[0] == 0.0 and bool(np.all(np.diff(edges) > 0)) and eps > 0 and p_bar > 0)
+    try:
+        coords, why = LiftedCoordinates.from_constants(c, n), ""
+    except (TypeError, ValueError) as exc:
+        coords, why = None, f"{type(exc).__name__}: {exc}"
+    ok = (coords is not None and P.shape == (n, n) and edges.ndim == 1 and edges.size >= 2 and edges[0] == 0.0
+          and bool(np.all(np.diff(edges) > 0)) and eps > 0 and p_bar > 0)
     checks = [Check("lifted data shapes", bool(ok), f"P {P.shape}, {edges.size - 1} cells, eps {eps:.3g}",
-                    "" if ok else "witness: wrong shapes, coordinates that are not a positive balancing or a similarity of condition number <= LIFTED_MAX_SIMILARITY_COND, non-increasing edges or non-positive eps / p_bar")]
+                    "" if ok else f"witness: {why or 'wrong shape of P, non-increasing edges or non-positive eps / p_bar'}")]
     if not ok:
         return checks
-    ok = Fraction(float(edges[-1])) ** 2 >= Fraction(tau)
-    checks.append(Check("cells cover [0, tau*]", ok, f"last edge^2 = {edges[-1] ** 2:.12g} vs tau* = {tau:.12g}",
+    ok = Fraction(float(edges[-1])) ** 2 >= Fraction(tau) / Fraction(coords.unit)
+    checks.append(Check("cells cover [0, tau*]", ok, f"last edge^2 = {edges[-1] ** 2:.12g} vs tau* / time_unit = "
+                        f"{tau / coords.unit:.12g}",
                         "" if ok else "witness: intervals near tau* are not covered by any cell"))
-    A, Acl, _ = balanced_data(loop, t)
+    A, Acl, _ = balanced_data(loop, coords)
+    eps = eps * coords.unit                   # the LMIs are in the time unit (exact: a power of two)
     exact = 2 * n <= RATIONAL_MAX_DIM
     checks += _pd_checks("P > 0", P, to_fractions(P))
     bound = p_bar * np.eye(n) - P
