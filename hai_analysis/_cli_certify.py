@@ -221,9 +221,11 @@ def register(main: click.Group) -> None:
                   help="Upper end of the tau search [s] (default: CertifySettings.tau_hi, 8 s).")
     @click.option("--front-grid", default=None, metavar="T1,T2,...",
                   help="tau_p values of the trade-off front [s] (default 0.1,0.25,0.5,0.75,1,1.5,2).")
+    @click.option("--max-rate", is_flag=True,
+                  help="Linear loop, --method lifted: maximise the certified decay rate at the tau found (or --tau).")
     @quiet_option
     def certify(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau, tau_p, tau_c, out,
-                force, as_json, no_front, tau_hi, front_grid, quiet):
+                force, as_json, no_front, tau_hi, front_grid, max_rate, quiet):
         """Certify MODEL: tau bounds with a checkable certificate, or 'not certified' and why."""
         from contextlib import ExitStack
 
@@ -245,13 +247,19 @@ def register(main: click.Group) -> None:
                 if _is_file_model(model):
                     if tau is None and (tau_p is not None or tau_c is not None):
                         raise click.UsageError("a linear loop has one sampler: use --tau")
+                    if max_rate and method != "lifted":
+                        raise click.UsageError("--max-rate needs --method lifted (the other methods certify a fixed "
+                                               "decay rate)")
                     lin = _linear(model)
                     _methods(method)                     # refuses two-timer for one sampler
                     _large_loop_note(lin, (method or "tight",), quiet, as_json)
                     bar(0, expect=1)
-                    cert = certify_linear(lin, method=method, tau=tau)
+                    cert = certify_linear(lin, method=method, tau=tau, rate="max" if max_rate else "fixed")
                     bar()
                 else:
+                    if max_rate:
+                        raise click.UsageError("--max-rate is for a linear loop given as data (A, B, K) with --method "
+                                               "lifted; the two-timer certificate maximises its rate already")
                     loop, problem = _builtin(model, overrides, mode, items, manifold, no_hooks, region_radius, tau,
                                              tau_p, tau_c)
                     cert = _run_model(method, loop, problem, settings, bar)

@@ -127,10 +127,11 @@ def mean_certificate():
 
 
 def test_the_mean_units_certify_a_larger_tau_and_verify(mean_certificate):
-    """tau* = 0.998 s in mean units against 0.620 s in unit ones (the stored legacy certificates)."""
+    """tau* = 1.018 s in mean units against 0.620 s in unit ones (legacy certificates); 0.998 s before the
+    two-sampler searches took the retry list of Clarabel settings (a step that ended inaccurate)."""
     cert = mean_certificate
     assert cert.certified and cert.model["options"]["radial"] == "mean"
-    assert cert.taus["plant"] == pytest.approx(0.998, abs=2e-3)
+    assert cert.taus["plant"] == pytest.approx(1.018, abs=2e-3)
     assert cert.region["sublevel"] == pytest.approx((0.1 / np.sqrt(10)) ** 2, rel=UNITS_TOL)
     report = verify_builtin(cert)
     assert report.accepted, report.message()

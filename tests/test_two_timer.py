@@ -120,9 +120,9 @@ def stored():
 
 @pytest.fixture(scope="module")
 def example():
-    from hai_analysis.library._search_rescue_problem import LEGACY_RADIAL, search_and_rescue_problem
+    from hai_analysis.library._search_rescue_problem import search_and_rescue_problem
 
-    return search_and_rescue_problem(radial=LEGACY_RADIAL)   # the stored certificate's units (made before the option)
+    return search_and_rescue_problem(radial="mean")    # the stored certificate's units (remade in mean offsets)
 
 
 def test_stored_example_certificate_is_accepted_and_beats_the_small_gain_front(stored, example):
@@ -139,7 +139,7 @@ def test_stored_example_certificate_is_accepted_and_beats_the_small_gain_front(s
     assert len(shared) >= 3
     for tp, tc in shared:                   # strictly above the small-gain front at every tau_p both have
         assert front[tp] > tc
-    # (the decay rates are certified at different taus, 8.40 s and 0.998 s, and are not compared)
+    # (the decay rates are certified at different taus, 8.40 s and 1.018 s, and are not compared)
 
 
 def test_lyapunov_function_reads_xi_and_the_vertex_matrices(stored, example):
@@ -252,3 +252,43 @@ def test_cli_validates_the_stored_two_timer_certificate(tmp_path):
     # the two-timer default horizon holds several of the longest certified interval
     assert data["horizon"] >= 5 * max(json.loads(STORED.read_text())["taus"].values()) - 1e-9
     assert {p.name for p in out.iterdir()} == {"arcs.csv", "validation.json", "U.png"}
+
+
+@pytest.mark.parametrize("search", ["small-gain block", "two timers"])
+def test_two_sampler_solves_that_end_inaccurate_are_retried_with_other_settings(search, monkeypatch):
+    """The first Clarabel attempt is made to end ``optimal_inaccurate``; the search solves again with the next
+    settings of the retry list (as the linear methods do), certifies, and its reason lists the attempts."""
+    import hai_analysis.certify._status as status_mod
+    from hai_analysis.certify import solve_block
+    from hai_analysis.certify._status import CVXPY_RETRY_SETTINGS, CertificateStatus, SolveOutcome
+
+    real, seen = status_mod._solve_once, []
+
+    def first_inaccurate(problem, block, settings):
+        seen.append(settings)
+        if len(seen) == 1:
+            return SolveOutcome(CertificateStatus.SOLVER_INACCURATE, f"{block}: optimal_inaccurate",
+                                "optimal_inaccurate", 0.0)
+        return real(problem, block, settings)
+
+    plant, cmd = _tabuada_blocks()
+    monkeypatch.setattr(status_mod, "_solve_once", first_inaccurate)
+    if search == "two timers":
+        sol = TwoTimerLMI(TwoTimerSystem.from_blocks(plant, cmd), (6, 2)).solve(0.1, 0.1, 1e-3)
+    else:
+        sol = solve_block(plant, 0.1, 0.5)
+    assert sol.status is CertificateStatus.CERTIFIED and seen[:2] == list(CVXPY_RETRY_SETTINGS[:2])
+    assert "Clarabel attempts: optimal_inaccurate with Clarabel defaults" in sol.reason
+
+
+def test_a_two_timer_certificate_of_an_earlier_release_in_unit_coordinates_still_verifies():
+    """``tests/data/two_timer_unit_coordinates.json``: the stored example certificate until this release (no
+    ``radial`` option in its record, so it is rebuilt in unit coordinates); same tau* and front as now."""
+    from hai_analysis.library._certify_builtin import verify_builtin
+
+    old = load_certificate(Path(__file__).with_name("data") / "two_timer_unit_coordinates.json")
+    assert "radial" not in old.model["options"]
+    report = verify_builtin(old)
+    assert report.accepted, report.message()
+    new = load_certificate(STORED)
+    assert old.tau_p_star == pytest.approx(new.tau_p_star, rel=1e-6) and old.front == new.front

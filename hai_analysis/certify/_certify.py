@@ -17,6 +17,7 @@ from ._periodic import exact_periodic_limit, periodic_scan_end
 from ._status import CertificateStatus, NumericalError, margin_of, solver_record
 from ._tau import closed_form_tau
 from ._lifted import LIFTED_MARGIN_REL
+from ._lifted_rate import lifted_max_rate, rate_bound
 from ._lifted_search import lifted_feasible, lifted_tau
 from ._tight import JUMP_MARGIN, TIMERS, resolve_segments, tight_feasible, tight_tau
 
@@ -39,6 +40,8 @@ L_SLACK = L_SLACKS[0]
 BRL_SDP_MAX_STATES = 16
 #: Bisection bracket of the tight method when no periodic limit was found: this many closed-form bounds.
 TAU_MAX_OVER_CLOSED_FORM = 10.0
+#: Decay-rate options of the lifted method (``rate`` of :func:`certify_linear`).
+LIFTED_RATES = ("fixed", "max")
 
 #: Exceptions of numerical routines that become NUMERICAL_ERROR (LinAlgError is a ValueError).
 _NUMERICAL_EXCEPTIONS = (ArithmeticError, ValueError, np.linalg.LinAlgError)
@@ -197,7 +200,7 @@ def _tight(loop: LinearLoop, tau, tau_exact, segments, timer, t0) -> Certificate
                  sol.margins, t0, total)
 
 
-def _lifted(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
+def _lifted(loop: LinearLoop, tau, tau_exact, t0, rate: str = "fixed") -> Certificate:
     args = (loop, "lifted")
     if tau_exact == 0.0:
         return _cert(*args, CertificateStatus.NOT_CERTIFIED, "lifted: A + BKC is not Hurwitz", None, tau_exact, {},
@@ -213,9 +216,16 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
         if best is not None and not np.isfinite(tau_exact):
             sol = replace(sol, reason=f"{sol.reason} (periodic sampling stays stable up to the scan end "
                           f"{bracket:.6g} s, the bisection's bracket)")
+    note = ""
+    if rate == "max" and sol.status is CertificateStatus.CERTIFIED:
+        fixed = sol.eps
+        sol, more = _numeric("lifted_max_rate", lifted_max_rate, loop, sol)
+        trace = [*trace, *more]
+        note = (f"; decay rate maximised at this tau ({len(more)} bisection steps from {fixed:.4g}/s towards the "
+                f"bound {rate_bound(loop):.4g}/s)")
     total = sum(s.solve_time for s in trace)
     constants = {"eps": sol.eps, "p_bar": sol.p_bar, "cells": len(sol.edges) - 1, "edges": sol.edges.tolist(),
-                 "margin_rel": LIFTED_MARGIN_REL}
+                 "margin_rel": LIFTED_MARGIN_REL, "rate": rate}
     constants.update(sol.t.to_constants(), V="x_b' P x_b at sampling instants, x = S x_b with S = diag(balance) "
                      "similarity diag(balance_right) (the factors present); edges on s = sqrt(h / time_unit)")
     if sol.status is not CertificateStatus.CERTIFIED:
@@ -223,12 +233,12 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
                      f"lifted: no tau in the bisection certified; last: {sol.reason}", None, tau_exact,
                      _finite_constants(constants), {}, sol.margins, t0, total)
     return _cert(*args, CertificateStatus.CERTIFIED,
-                 f"{sol.reason}; V decreases at every sample at least at rate {sol.eps:.4g}/s", float(sol.tau),
+                 f"{sol.reason}; V decreases at every sample at least at rate {sol.eps:.4g}/s{note}", float(sol.tau),
                  tau_exact, constants, {"P": sol.P.tolist()}, sol.margins, t0, total)
 
 
 def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | None = None, *,
-                   segments: int | None = None, timer: str = "elapsed") -> Certificate:
+                   segments: int | None = None, timer: str = "elapsed", rate: str = "fixed") -> Certificate:
     """Certify a minimum inter-sample time for a linear ZOH loop.
 
     Parameters
@@ -249,6 +259,12 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
         Grid and timer convention of the tight method; ``segments`` defaults
         by the size of its reduced SDP (12 segments up to 24 rows, 2 up to the
         limit of 40, see :mod:`hai_analysis.certify._tight`).
+    rate : {"fixed", "max"}
+        Lifted method only: the certified decay rate ``eps`` of ``V`` at samples.  ``"fixed"`` (default):
+        :data:`~._lifted.LIFTED_DECAY_FRACTION` of the decay rate of ``A + BKC``; ``"max"``: after ``tau``
+        is found (or for the given ``tau``), the largest ``eps`` certified at it, by bisection
+        (:func:`~._lifted_rate.lifted_max_rate`), so that ``validate`` compares the observed decay with the
+        best rate ``V`` proves.  Larger ``tau``, smaller rate: certify several ``tau`` for the trade-off.
 
     Returns
     -------
@@ -277,6 +293,10 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
         raise ParameterError(f"method must be one of {METHODS}; got {method!r}")
     if timer not in TIMERS:
         raise ParameterError(f"timer must be one of {TIMERS}; got {timer!r}")
+    if rate not in LIFTED_RATES:
+        raise ParameterError(f"rate must be one of {LIFTED_RATES}; got {rate!r}")
+    if rate != "fixed" and method != "lifted":
+        raise ParameterError(f"rate={rate!r} is available for the lifted method only; got method {method!r}")
     if tau is not None and not (np.isfinite(tau) and tau > 0):
         raise ParameterError(f"tau must be a finite number > 0 (or None to search); got {tau!r}")
     t0 = time.perf_counter()
@@ -286,7 +306,7 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
         if method == "closed-form":
             cert = _closed_form(loop, tau, tau_exact, t0)
         elif method == "lifted":
-            cert = _lifted(loop, tau, tau_exact, t0)
+            cert = _lifted(loop, tau, tau_exact, t0, rate)
         else:
             cert = _tight(loop, tau, tau_exact, segments, timer, t0)
     except NumericalError as exc:

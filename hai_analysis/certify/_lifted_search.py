@@ -148,7 +148,8 @@ def _refine(cells, ratios) -> np.ndarray:
     return edges
 
 
-def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) -> LiftedSolution:
+def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True,
+                    eps: float | None = None) -> LiftedSolution:
     """The lifted LMIs at ``tau``: first ``P`` from point LMIs, covered in numpy (:func:`_point_search`);
     then, if that fails and ``refine``, the max-theta SDP on cells refined until the bounded LMIs hold (or
     its ``P`` can be covered) or the grid is too fine (:data:`LIFTED_MAX_CELLS`; slow: one solve over every
@@ -156,18 +157,22 @@ def lifted_feasible(loop, tau: float, edges0=None, t=None, refine: bool = True) 
 
     ``t`` are the coordinates and time unit (:class:`~._lifted_coords.LiftedCoordinates`; by default the
     first of :func:`~._lifted_coords.lifted_coordinates` in the unit :func:`~._lifted_coords.time_unit` of
-    ``tau``); ``edges0`` a grid on ``s = sqrt(h / u)`` to start from, rescaled to ``tau``.
+    ``tau``); ``edges0`` a grid on ``s = sqrt(h / u)`` to start from, rescaled to ``tau``.  ``eps`` is the
+    decay rate of ``V`` to certify, per second (default :data:`~._lifted.LIFTED_DECAY_FRACTION` times the
+    decay rate of ``A + BKC``; :func:`~._lifted_rate.lifted_max_rate` maximises it).
     """
-    sol = _feasible(loop, tau, edges0, lifted_similarity(loop, time_unit(tau)) if t is None else t, refine)
+    t = lifted_similarity(loop, time_unit(tau)) if t is None else t
+    sol = _feasible(loop, tau, edges0, t, refine, None if eps is None else float(eps) * t.unit)
     return replace(sol, eps=sol.eps / sol.t.unit)          # the search works in the unit, eps is per second
 
 
-def _feasible(loop, tau: float, edges0, t, refine: bool) -> LiftedSolution:
-    """:func:`lifted_feasible` in the time unit ``t.unit`` (``eps`` of the result per unit)."""
+def _feasible(loop, tau: float, edges0, t, refine: bool, eps: float | None) -> LiftedSolution:
+    """:func:`lifted_feasible` in the time unit ``t.unit`` (``eps`` per unit, given and of the result)."""
     A, Acl, t = balanced_data(loop, t)
     tau_u = tau / t.unit                                    # exact: the unit is a power of two
     lam = np.linalg.eigvals(Acl)
-    eps = LIFTED_DECAY_FRACTION * max(-float(np.max(lam.real)), 0.0)
+    if eps is None:
+        eps = LIFTED_DECAY_FRACTION * max(-float(np.max(lam.real)), 0.0)
     mu = LIFTED_MARGIN_REL * float(np.max(np.abs(lam)))     # in units of 1/time, like M(h): scale-free
     edges = (np.linspace(0.0, np.sqrt(tau_u), LIFTED_INITIAL_CELLS + 1) if edges0 is None
              else np.asarray(edges0, float) * (np.sqrt(tau_u) / edges0[-1]))

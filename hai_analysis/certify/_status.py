@@ -77,12 +77,10 @@ RETRY_CVXPY_STATUSES = (cps.OPTIMAL_INACCURATE, cps.USER_LIMIT, cps.SOLVER_ERROR
 CVXPY_RETRY_SETTINGS: tuple[dict, ...] = ({}, {"equilibrate_enable": False},
                                           {"equilibrate_enable": False, "direct_solve_method": "faer"})
 
-#: Settings of the two-sampler searches (small-gain blocks, two timers): one attempt, for now.  With the
-#: retries the example's small-gain tau* rises from 0.998 s to 1.018 s (a bisection step that ended
-#: ``optimal_inaccurate`` is solved without equilibration); the stored certificates and the README's
-#: numbers derived from them (validation, boundary ratio, front) have to be regenerated before the
-#: two-sampler searches take the retry list.
-BLOCK_RETRY_SETTINGS: tuple[dict, ...] = CVXPY_RETRY_SETTINGS[:1]
+#: Settings of the two-sampler searches (small-gain blocks, two timers): the same retry list.  On the
+#: example a bisection step of the plant block that ended ``optimal_inaccurate`` with the defaults is
+#: solved without equilibration, and the small-gain tau* rises from 0.998 s (one attempt) to 1.018 s.
+BLOCK_RETRY_SETTINGS: tuple[dict, ...] = CVXPY_RETRY_SETTINGS
 
 
 def worth_retrying(outcome: "SolveOutcome") -> bool:
@@ -127,6 +125,13 @@ def solve_problem(problem: cp.Problem, block: str,
     tried = "; ".join(f"{o.cvxpy_status or 'error'} with {describe_settings(st)}" for st, o in attempts)
     return SolveOutcome(out.status, f"{out.reason} (Clarabel attempts: {tried})", out.cvxpy_status,
                         sum(o.solve_time for _, o in attempts))
+
+
+def attempts_note(outcome: SolveOutcome) -> str:
+    """``" (Clarabel attempts: ...)"`` when :func:`solve_problem` retried, else ``""``: for the reason of a
+    result certified after a retry."""
+    k = outcome.reason.find(" (Clarabel attempts: ")
+    return outcome.reason[k:] if k >= 0 else ""
 
 
 def _solve_once(problem: cp.Problem, block: str, settings: dict) -> SolveOutcome:

@@ -44,7 +44,7 @@ import cvxpy as cp
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
-from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, margin_of, solve_problem
+from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, attempts_note, margin_of, solve_problem
 
 __all__ = ["UncertainInput", "LinearBlock", "BlockSolution", "solve_block", "best_block", "SmallGainResult",
            "small_gain", "block_margins", "trigger_form", "GRID_SEGMENTS", "DECAY_RATES", "SMALL_GAIN_SLACK"]
@@ -247,7 +247,8 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
         return BlockSolution(block.name, CertificateStatus.NOT_CERTIFIED,
                              f"block {block.name}: recomputed margin of '{bad[0].name}' is {bad[0].value:.3e}, "
                              f"needs > {bad[0].required:.3e}", tau, a, b, tuple(Pv), lam_v, margins, elapsed)
-    return BlockSolution(block.name, CertificateStatus.CERTIFIED, f"block {block.name}: {len(margins)} margins hold",
+    return BlockSolution(block.name, CertificateStatus.CERTIFIED,
+                         f"block {block.name}: {len(margins)} margins hold{attempts_note(out)}",
                          tau, a, b, tuple(Pv), lam_v, margins, elapsed)
 
 

@@ -51,7 +51,7 @@ import cvxpy as cp
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
-from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, margin_of, solve_problem
+from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, attempts_note, margin_of, solve_problem
 from ._two_block import FLOW_MARGIN, JUMP_MARGIN, PD_MARGIN, LinearBlock
 
 __all__ = ["TwoTimerSystem", "TwoTimerSolution", "TwoTimerLMI", "triangles", "two_timer_margins",
@@ -305,8 +305,8 @@ class TwoTimerLMI:
             return TwoTimerSolution(CertificateStatus.NOT_CERTIFIED,
                                     f"recomputed margin of '{bad[0].name}' is {bad[0].value:.3e}, needs > "
                                     f"{bad[0].required:.3e}", tau_p, tau_c, a, P, lam, margins, elapsed)
-        return TwoTimerSolution(CertificateStatus.CERTIFIED, f"{len(margins)} recomputed margins hold", tau_p, tau_c,
-                                a, P, lam, margins, elapsed)
+        return TwoTimerSolution(CertificateStatus.CERTIFIED, f"{len(margins)} recomputed margins hold"
+                                f"{attempts_note(out)}", tau_p, tau_c, a, P, lam, margins, elapsed)
 
     def _impose_structure(self, P: np.ndarray) -> None:
         """Set the structural zeros exactly (the solver returns them to rounding)."""

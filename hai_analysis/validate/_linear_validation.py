@@ -16,7 +16,7 @@ seeded random initial states on the unit sphere.  On every arc:
   ``U >= lambda_min(P) |x|^2``; no rate is claimed (``rate`` margin ``+inf``);
 * lifted: the claim is about the sampled state, so ``U = V(x(t_k))`` of the
   held sample ``x(t_k) = x + e`` (constant between samples, ``V = x_b'P x_b``
-  in the stored balanced coordinates): it must not increase at samples,
+  in the stored coordinates x = S x_b, every factor of S): it must not increase at samples,
   ``U >= lambda_min(P) |x_b(t_k)|^2``, and ``U(t) <= U(0) exp(-eps (t - tau*))``
   (the certified ``V(x(t_k)) <= e^{-eps t_k} V(x(0))`` with ``t - t_k <= tau*``).
 
@@ -62,11 +62,14 @@ def _psi(gamma: float, L: float, tau: float):
 def _lyapunov(cert):
     """``U(x, e, eta)`` vectorised, the sandwich constant, the certified rate and the lag of the rate bound."""
     if cert.method == "lifted":
-        Pb, t = np.asarray(cert.lyapunov["P"], float), np.asarray(cert.constants["balance"], float)
+        from ..certify._lifted_coords import LiftedCoordinates
+
+        Pb = np.asarray(cert.lyapunov["P"], float)
+        Si = np.linalg.inv(LiftedCoordinates.from_constants(cert.constants, Pb.shape[0]).matrix)
         lam = float(np.linalg.eigvalsh(Pb)[0])
 
-        def held(x, e):
-            return (x + e) / t[None, :]
+        def held(x, e):                  # x_b = S^-1 x of the held sample (every factor of S, time unit aside)
+            return (x + e) @ Si.T
 
         return (lambda x, e, eta: np.einsum("mi,ij,mj->m", held(x, e), Pb, held(x, e)),
                 lambda x, e: lam * np.sum(held(x, e) ** 2, 1) * (1.0 - 1e-12), float(cert.constants["eps"]),
