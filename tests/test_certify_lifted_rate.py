@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from sampled_map import sampled_map
+from sampled_map import lifted_claim_gap
 
 from hai_analysis._errors import ParameterError
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
@@ -19,21 +19,8 @@ from hai_analysis.cli import main
 TAB = classic_loops()["tabuada2007"]
 LOOP_FILE = Path(__file__).resolve().parent.parent / "certificates" / "linear" / "tabuada2007.loop.json"
 NONNORMAL_13 = Path(__file__).with_name("data") / "nonnormal_13.loop.json"
-#: Relative tolerance of the sampled claim check (rounding of expm and of S^-1 in the test itself).
+#: Relative tolerance of the sampled claim check, against ||P|| in the stored coordinates.
 CLAIM_RTOL = 1e-9
-
-
-def _claim_gap(cert, loop, samples=60):
-    """max over sampled h in (0, tau*] of lambda_max(Gamma'P Gamma - (1 - eps h) P) / ||P||: <= 0 if the claim
-    holds (x = S x_b, V = x_b' P x_b)."""
-    Si = np.linalg.inv(LiftedCoordinates.from_constants(cert.constants, loop.n_states).matrix)
-    P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
-    eps, worst = cert.constants["eps"], -np.inf
-    for h in np.linspace(cert.tau_star * 1e-6, cert.tau_star, samples):
-        G = sampled_map(loop, h)
-        gap = G.T @ P @ G - (1.0 - eps * h) * P
-        worst = max(worst, float(np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1]) / np.linalg.norm(P, 2))
-    return worst
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +38,7 @@ def test_the_maximised_rate_is_much_larger_below_its_bound_and_the_claim_holds(h
     assert fixed.constants["eps"] == pytest.approx(LIFTED_DECAY_FRACTION * 0.5 * rate_bound(TAB), rel=1e-12)
     assert 0.5 * rate_bound(TAB) <= best.constants["eps"] < rate_bound(TAB)
     assert best.tau_star == fixed.tau_star and "maximised" in best.reason
-    assert _claim_gap(best, TAB) <= CLAIM_RTOL
+    assert lifted_claim_gap(best, TAB) <= CLAIM_RTOL
 
 
 def test_a_raised_rate_is_rejected_by_verify(half):

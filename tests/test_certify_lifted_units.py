@@ -6,11 +6,12 @@ its own ``tau``, the same LMIs as the base loop up to a power of two; a coordina
 """
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
-from sampled_map import sampled_map
+from sampled_map import lifted_claim_gap
 
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
 from hai_analysis.certify._corpus import classic_loops
@@ -19,22 +20,9 @@ from hai_analysis.certify._lifted_coords import (LIFTED_MAX_SIMILARITY_COND, Lif
 
 CLASSIC = classic_loops()
 NONNORMAL_13 = Path(__file__).with_name("data") / "nonnormal_13.loop.json"
-#: Relative tolerance of the sampled claim check (rounding of expm and of S^-1 in the test itself).
+#: Relative tolerance of the sampled claim check, against ||P|| in the stored coordinates (rounding of expm and
+#: of the factors of S in the test itself; lambda_min(P) / ||P|| is at least 1e-6 on these loops).
 CLAIM_RTOL = 1e-9
-
-
-def _claim_holds(cert, loop, samples=40):
-    """V(Gamma(h) x) <= (1 - eps h) V(x) for h in (0, tau*] in the loop's own time and coordinates."""
-    S = LiftedCoordinates.from_constants(cert.constants, loop.n_states).matrix
-    Si = np.linalg.inv(S)
-    P = Si.T @ np.array(cert.lyapunov["P"]) @ Si
-    eps = cert.constants["eps"]
-    for h in np.linspace(cert.tau_star * 1e-6, cert.tau_star, samples):
-        G = sampled_map(loop, h)
-        gap = G.T @ P @ G - (1.0 - eps * h) * P
-        if np.linalg.eigvalsh(0.5 * (gap + gap.T))[-1] > CLAIM_RTOL * np.linalg.norm(P, 2):
-            return False
-    return True
 
 
 def test_time_unit_is_the_nearest_power_of_two():
@@ -57,7 +45,7 @@ def test_a_time_scaled_loop_is_certified_like_its_base(s):
     u = cert.constants["time_unit"]
     assert np.log2(u) == round(np.log2(u)) and 0.5 <= cert.tau_star / u <= 2.0
     assert cert.constants["eps"] == pytest.approx(s * ref.constants["eps"], rel=1e-3)
-    assert _claim_holds(cert, loop)
+    assert lifted_claim_gap(cert, loop) <= CLAIM_RTOL
 
 
 def test_an_edited_time_unit_is_rejected():
@@ -98,7 +86,7 @@ def test_a_coordinate_scaled_loop_needs_only_the_dense_factor_within_the_limit(s
     coords = LiftedCoordinates.from_constants(cert.constants, loop.n_states)
     assert coords.dense is not None and np.linalg.cond(coords.dense) <= LIFTED_MAX_SIMILARITY_COND
     assert np.linalg.cond(coords.matrix) > LIFTED_MAX_SIMILARITY_COND
-    assert _claim_holds(cert, loop)
+    assert lifted_claim_gap(cert, loop) <= CLAIM_RTOL
 
 
 def test_edited_diagonal_factors_are_rejected(scaled_nonnormal):
@@ -138,3 +126,25 @@ def test_the_transformed_matrices_are_the_similarity_in_the_unit():
         S = coords.matrix
         assert np.allclose(A_b, 0.25 * np.linalg.solve(S, loop.A @ S), rtol=1e-10, atol=1e-12)
         assert np.allclose(Acl_b, 0.25 * np.linalg.solve(S, loop.closed_loop_matrix @ S), rtol=1e-10, atol=1e-12)
+
+
+def test_a_dense_factor_of_extreme_size_is_the_same_similarity(scaled_nonnormal):
+    """S and 2^-1020 S are the same change of coordinates: verify normalises the dense factor by a power of
+    two before forming D^-1 M D, so nothing underflows and the certificate is still accepted."""
+    loop, cert = scaled_nonnormal
+    d = cert.to_dict()
+    d["constants"]["similarity"] = np.ldexp(np.array(d["constants"]["similarity"]), -1020).tolist()
+    assert verify(Certificate.from_dict(d), loop).accepted
+
+
+def test_a_time_unit_that_underflows_the_matrices_is_rejected(scaled_nonnormal):
+    """u = 2^-1070 makes u A subnormal, so u A is not exact: forming the LMI data refuses by name, and verify
+    rejects such a certificate (here also by its cover check: tau / u overflows)."""
+    loop, cert = scaled_nonnormal
+    coords = LiftedCoordinates.from_constants(cert.constants, loop.n_states)
+    with pytest.raises(ValueError, match="under- or overflows"):
+        balanced_data(loop, replace(coords, unit=2.0 ** -1070))
+    d = cert.to_dict()
+    d["constants"]["time_unit"] = 2.0 ** -1070
+    assert not verify(Certificate.from_dict(d), loop).accepted
+

@@ -128,14 +128,15 @@ def test_a_loop_whose_set_is_not_invariant_is_refused_with_a_witness():
 
 
 def test_the_example_without_hooks_has_a_stored_certificate_that_reverifies():
-    """Acceptance: the general pipeline with no model hook certifies the paper's example (dense, over all t)."""
+    """Acceptance: the general pipeline with no model hook certifies the paper's example (dense, over all t);
+    tau* 0.756 s with the retry list of Clarabel settings (0.519 s with one attempt per solve)."""
     from hai_analysis.certify import load_certificate
 
     cert = load_certificate(STORED / "search_and_rescue/forced_no_hooks.json")
     assert cert.certified and cert.model["options"]["hooks"] is False
     assert cert.reduction.startswith("dense") and cert.region["time_varying"]
     assert cert.region["fixed"] == [f"w_p[{k}]" for k in range(10)] and cert.region["copies"] == {"w_p[10]": "e_m[10]"}
-    assert cert.taus["plant"] == pytest.approx(0.5187, abs=1e-3) and cert.small_gain["product"] < 1.0
+    assert cert.taus["plant"] == pytest.approx(0.7560, abs=1e-3) and cert.small_gain["product"] < 1.0
     hooked = load_certificate(STORED / "search_and_rescue/forced.json")
     assert cert.taus["plant"] < hooked.taus["plant"]            # the hooks' bounds are tighter
     report = verify_builtin(cert)

@@ -42,9 +42,12 @@ class Certificate:
         First loss of stability of periodic sampling (reference, not a proof).
     constants : dict
         Closed form: ``gamma``, ``L``, ``lam`` (+ cross-checks); tight: ``segments``, ``timer``;
-        lifted: ``eps``, ``p_bar``, ``edges``, ``balance``.
+        lifted: ``eps`` (per second), ``p_bar``, ``edges`` (on ``s = sqrt(h / time_unit)``), ``rate``, the
+        coordinates ``balance``, ``similarity``, ``balance_right`` (the factors present) and ``time_unit``
+        (:class:`~hai_analysis.certify._lifted_coords.LiftedCoordinates`).
     lyapunov : dict
-        Closed form: ``{"P": P}``; tight: ``{"P_grid": [P_0, ..., P_N]}``; lifted: ``{"P": P}`` (balanced).
+        Closed form: ``{"P": P}``; tight: ``{"P_grid": [P_0, ..., P_N]}``; lifted: ``{"P": P}`` in the
+        coordinates ``x_b = S^-1 x``.
     margins : tuple of Margin
         Recomputed ``lambda_min`` of every asserted inequality and the margin it needed.
     solver, timings : dict

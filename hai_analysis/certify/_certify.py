@@ -213,9 +213,6 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0, rate: str = "fixed") -> Certif
         bracket = tau_exact if np.isfinite(tau_exact) else periodic_scan_end(loop)
         best, trace = _numeric("lifted_tau", lifted_tau, loop, bracket)
         sol = best if best is not None else trace[-1]
-        if best is not None and not np.isfinite(tau_exact):
-            sol = replace(sol, reason=f"{sol.reason} (periodic sampling stays stable up to the scan end "
-                          f"{bracket:.6g} s, the bisection's bracket)")
     note = ""
     if rate == "max" and sol.status is CertificateStatus.CERTIFIED:
         fixed = sol.eps
@@ -223,6 +220,9 @@ def _lifted(loop: LinearLoop, tau, tau_exact, t0, rate: str = "fixed") -> Certif
         trace = [*trace, *more]
         note = (f"; decay rate maximised at this tau ({len(more)} bisection steps from {fixed:.4g}/s towards the "
                 f"bound {rate_bound(loop):.4g}/s)")
+    if tau is None and sol.status is CertificateStatus.CERTIFIED and not np.isfinite(tau_exact):
+        note += (f" (periodic sampling stays stable up to the scan end {periodic_scan_end(loop):.6g} s, the "
+                 f"bisection's bracket)")
     total = sum(s.solve_time for s in trace)
     constants = {"eps": sol.eps, "p_bar": sol.p_bar, "cells": len(sol.edges) - 1, "edges": sol.edges.tolist(),
                  "margin_rel": LIFTED_MARGIN_REL, "rate": rate}

@@ -68,6 +68,14 @@ class LiftedCoordinates:
         S = np.diag(self.left) if self.dense is None else self.left[:, None] * self.dense
         return S if self.right is None else S * self.right[None, :]
 
+    def to_balanced(self, x: np.ndarray) -> np.ndarray:
+        """``x_b = S^-1 x`` for the rows of ``x`` (states as columns), factor by factor (``S`` itself may be
+        far worse conditioned than its dense factor)."""
+        y = np.asarray(x, float) / self.left[None, :]
+        if self.dense is not None:
+            y = np.linalg.solve(self.dense, y.T).T
+        return y if self.right is None else y / self.right[None, :]
+
     def to_constants(self) -> dict:
         """The certificate's entries: ``balance``, and ``similarity``, ``balance_right``, ``time_unit`` when
         present (a certificate of a diagonal balancing in unit time reads as before)."""
@@ -106,14 +114,30 @@ class LiftedCoordinates:
         return cls(left, dense, right, unit)
 
 
+def _normalised(D: np.ndarray) -> np.ndarray:
+    """``D`` times the power of two that brings its largest entry into ``[1/2, 1)``: ``D^-1 M D`` is the same
+    (exactly: a power of two), but ``M @ D`` cannot underflow for a stored ``D`` of extreme size."""
+    return np.ldexp(D, -math.frexp(float(np.max(np.abs(D))))[1])
+
+
 def _transform(M: np.ndarray, c: LiftedCoordinates) -> np.ndarray:
-    """``u S^-1 M S`` factor by factor."""
+    """``u S^-1 M S`` factor by factor.
+
+    Raises
+    ------
+    ValueError
+        When ``u`` times the result under- or overflows (then ``u M`` would not be exact).
+    """
     M = M * (c.left[None, :] / c.left[:, None])
     if c.dense is not None:
-        M = np.linalg.solve(c.dense, M @ c.dense)
+        D = _normalised(c.dense)
+        M = np.linalg.solve(D, M @ D)
     if c.right is not None:
         M = M * (c.right[None, :] / c.right[:, None])
-    return c.unit * M
+    out = c.unit * M
+    if not np.array_equal(out / c.unit, M):
+        raise ValueError(f"time_unit {c.unit!r} under- or overflows the loop's matrices: u A is not exact")
+    return out
 
 
 def balanced_data(loop, coords: LiftedCoordinates | None = None):

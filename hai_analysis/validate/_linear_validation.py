@@ -65,11 +65,11 @@ def _lyapunov(cert):
         from ..certify._lifted_coords import LiftedCoordinates
 
         Pb = np.asarray(cert.lyapunov["P"], float)
-        Si = np.linalg.inv(LiftedCoordinates.from_constants(cert.constants, Pb.shape[0]).matrix)
+        coords = LiftedCoordinates.from_constants(cert.constants, Pb.shape[0])
         lam = float(np.linalg.eigvalsh(Pb)[0])
 
-        def held(x, e):                  # x_b = S^-1 x of the held sample (every factor of S, time unit aside)
-            return (x + e) @ Si.T
+        def held(x, e):                  # x_b = S^-1 x of the held sample, factor by factor (time unit aside)
+            return coords.to_balanced(x + e)
 
         return (lambda x, e, eta: np.einsum("mi,ij,mj->m", held(x, e), Pb, held(x, e)),
                 lambda x, e: lam * np.sum(held(x, e) ** 2, 1) * (1.0 - 1e-12), float(cert.constants["eps"]),
