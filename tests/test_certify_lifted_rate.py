@@ -3,7 +3,6 @@
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
 from sampled_map import lifted_claim_gap
@@ -12,7 +11,6 @@ from hai_analysis._errors import ParameterError
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
 from hai_analysis.certify._corpus import classic_loops
 from hai_analysis.certify._lifted import LIFTED_DECAY_FRACTION
-from hai_analysis.certify._lifted_coords import LiftedCoordinates
 from hai_analysis.certify._lifted_rate import rate_bound
 from hai_analysis.cli import main
 

@@ -18,7 +18,7 @@ import scipy.linalg
 from hai_analysis._errors import ParameterError
 from hai_analysis.library import (LinearHAIConfig, classical_etc_loop, linear_hai_initial_state, linear_hai_loop,
                                   search_and_rescue, tabuada_initial_state, tabuada_loop)
-from hai_analysis.simulate import (HybridSystem, HybridTrajectory, JumpComponent, SimulationSettings, Simulator,
+from hai_analysis.simulate import (HybridSystem, HybridTrajectory, SimulationSettings, Simulator,
                                    TerminationCause, simulate)
 from hai_analysis.simulate._exact import EXACT_AUTO_MAX_DIMENSION, ExactFlow, affine_flow, expm
 
