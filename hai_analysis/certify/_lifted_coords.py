@@ -24,7 +24,7 @@ that needs a dense factor made the whole ``S`` worse conditioned than the limit,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
@@ -210,8 +210,3 @@ def _usable(D: np.ndarray) -> bool:
 def lifted_similarity(loop, unit: float = 1.0) -> LiftedCoordinates:
     """The first of :func:`lifted_coordinates` (the smaller Taylor scale)."""
     return lifted_coordinates(loop, unit)[0]
-
-
-def with_unit(coords: LiftedCoordinates, unit: float) -> LiftedCoordinates:
-    """``coords`` with another time unit."""
-    return replace(coords, unit=float(unit))

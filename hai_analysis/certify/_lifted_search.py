@@ -40,7 +40,7 @@ import numpy as np
 
 from ._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, _phis, affine_ends, cell_c2, cell_ends, cell_local,
                       cover, lifted_cells, lifted_lmis, lifted_margins)
-from ._lifted_coords import balanced_data, lifted_coordinates, lifted_similarity, time_unit
+from ._lifted_coords import LiftedCoordinates, balanced_data, lifted_coordinates, lifted_similarity, time_unit
 from ._clarabel import RETRY_SETTINGS
 from ._lifted_cover import cover_interval
 from ._lifted_sdp import LiftedSDP, PointSDP
@@ -107,7 +107,7 @@ class LiftedSolution:
     tau: float
     P: np.ndarray | None
     p_bar: float | None
-    t: object
+    t: LiftedCoordinates
     edges: np.ndarray
     eps: float
     margins: tuple = ()
