@@ -1,4 +1,4 @@
-"""Empirical stability boundary of the PAPER-NOTES section 3 linear benchmark and its conservatism ratios.
+"""Empirical stability boundary of the docs/certify.md, closed form linear benchmark and its conservatism ratios.
 
 Run: python benchmarks/boundary_linear_benchmark.py
 """

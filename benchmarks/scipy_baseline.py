@@ -9,7 +9,7 @@ call any CasADi Function of the toolkit: only the *data* of the example
 :class:`hai_analysis.library.SearchRescueConfig`, so that both sides
 simulate the same mission.
 
-Model (docs/paper_example.md, PAPER-NOTES §4, ``library/_search_rescue.py``),
+Model (docs/paper_example.md, docs/paper_example.md, ``library/_search_rescue.py``),
 state ``z = [X, S1, S2, held, P, T, R, eta_p, eta_c]`` in the toolkit's order
 (``X`` agent-major ``x, y`` pairs, ``held`` the last plant sample of ``Ya``,
 the ``"held"`` error reading):

@@ -23,6 +23,10 @@ from ._cli_common import emit as _emit
 from ._cli_common import exit_status
 from ._cli_common import fail as _fail
 from ._cli_common import progress_bar, quiet_option
+from ._cli_models import is_file_model as _is_file_model
+from ._cli_models import is_model_file as _is_model_file
+from ._cli_models import linear as _linear
+from ._cli_models import not_a_loop_file_certificate as _not_a_loop_file_certificate
 from ._errors import HaiError
 from ._input import MAX_TAU
 
@@ -34,57 +38,45 @@ def _check_tau(value: float, option: str = "--tau") -> None:
                                f"s; got {value:g}. Fix: give e.g. {option} 0.1")
 
 
-def _not_a_loop_file_certificate(cert_path, cert, model) -> None:
-    """Refuse a linear loop file given as MODEL for a certificate that is not of a loop (built-in, model file)."""
-    if hasattr(cert, "loop"):
-        return
-    named = (cert.model or {}).get("name") if getattr(cert, "model", None) else None
-    kind = getattr(cert, "kind", "") or "unknown kind"
-    raise click.UsageError(f"{cert_path} is a certificate of the model {named!r} ({kind}), not of a linear loop "
-                           f"file such as {model}. Fix: give {named!r} (or its model file) as MODEL, or leave "
-                           "MODEL out (the model is rebuilt from the certificate)")
+#: Estimated CPU time [s] above which the cost of a loop-file certification is printed before it starts.
+COST_NOTE_CPU_S = 60.0
 
 
-def _is_file_model(model: str) -> bool:
-    """A linear loop given as data (A, B, K); a model file (a TOML with a [model] table) is not one."""
-    from .library._file_models import is_model_file
+def _check_cost(lin, methods, max_memory: str | None, quiet: bool, as_json: bool) -> None:
+    """Before any solve on a loop file: refuse (exit 2) when a method's estimated peak memory exceeds
+    ``--max-memory`` (default: the memory available now), naming the estimate; print the estimate of a long run."""
+    from .certify import available_memory, estimate_linear_cost, format_bytes, parse_memory
 
-    return Path(model).suffix.lower() in (".json", ".toml") and not is_model_file(model)
-
-
-def _is_model_file(model) -> bool:
-    from .library._file_models import is_model_file
-
-    return model is not None and is_model_file(model)
-
-
-def _linear(model: str):
-    from .certify import LinearLoop
-
-    if not Path(model).is_file():
-        raise click.UsageError(f"model file {model!r} does not exist")
-    return LinearLoop.from_file(model)
+    try:
+        limit = available_memory() if max_memory is None else parse_memory(max_memory)
+    except ValueError as exc:
+        raise click.UsageError(f"--max-memory: {exc}") from None
+    what = "--max-memory " + (format_bytes(limit) if max_memory is not None else
+                              f"(default: {format_bytes(limit)}, the memory available on this machine now)")
+    for m in methods:
+        if m == "tight":
+            continue                       # its own size limit (TIGHT_MAX_ROWS) and note (_large_loop_note)
+        est = estimate_linear_cost(lin.n_states, m)
+        if est.memory_bytes > limit:
+            raise click.UsageError(
+                f"{lin.name}: the {m} method needs {est.summary()}, above {what}. Fix: a loop with fewer states, "
+                f"another --method (closed-form needs {estimate_linear_cost(lin.n_states, 'closed-form').summary()}),"
+                " a machine with more memory, or a larger --max-memory if you know the estimate is too high")
+        if est.cpu_seconds > COST_NOTE_CPU_S and not (quiet or as_json):
+            click.echo(f"note: {lin.name}, {m} method: {est.summary()}", err=True)
 
 
 def _large_loop_note(lin, methods, quiet: bool, as_json: bool) -> None:
     """Tell the user before a tight solve on a coarse grid (above 24 reduced rows) that it takes minutes."""
     if quiet or as_json or "tight" not in methods:
         return
-    from .certify._tight import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
+    from .certify import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
 
     rows = reduced_rows(lin)
     if TIGHT_FULL_GRID_MAX_ROWS < rows <= TIGHT_MAX_ROWS:
         click.echo(f"note: the tight method's SDP for {lin.name} has {rows} rows (above {TIGHT_FULL_GRID_MAX_ROWS}): "
                    f"P(eta) on {default_segments(rows)} segments; each solve takes about a minute (30 states: "
                    "7.5 minutes in all on a 2-core machine)", err=True)
-
-
-def _rebuilt(cert, model_file):
-    """``(loop, problem)`` of a certificate of a model file, from that file."""
-    from .library import rebuild
-
-    _spec, loop, problem = rebuild(cert.model, mode=getattr(cert, "mode", "design"), model_file=model_file)
-    return loop, problem
 
 
 def _requested(loop, tau, tau_p, tau_c):
@@ -144,26 +136,47 @@ def _certify_options(fn):
     for opt in reversed([
         click.option("--mode", type=click.Choice(["design", "check"]), default="design", show_default=True,
                      help="design: search V_i and derive the trigger; check: keep the model's own trigger functions."),
-        click.option("--method", type=click.Choice(["tight", "closed-form", "lifted", "two-timer"]), default="tight",
-                     show_default=True,
-                     help="One sampler (loop file or built-in): tight, closed-form or lifted. Two samplers: the "
-                          "small-gain certificate, or two-timer (one Lyapunov function of both timers)."),
+        click.option("--method", type=click.Choice(["auto", *ONE_SAMPLER_METHODS, *TWO_SAMPLER_METHODS]),
+                     default="auto", show_default=True,
+                     help="auto: the best method for the model (one sampler: lifted; two samplers: small-gain, "
+                          "then two-timer where small gain does not certify; the certificate lists both). "
+                          "One sampler (loop file or built-in): lifted, tight or closed-form. Two samplers: "
+                          "small-gain, or two-timer (one Lyapunov function of both timers). A method that does not "
+                          "apply to the model is refused."),
         click.option("--manifold", default=None, help="Shorthand for --option manifold=NAME (models that have it)."),
         click.option("--option", "items", multiple=True, metavar="NAME=VALUE",
                      help="A certify option of the model (see `hai-analysis models --json`)."),
         click.option("--no-hooks", is_flag=True, help="Ignore the model's hooks: dense blocks, interval bounds."),
         click.option("--region-radius", type=float, default=None, help="Radius of the certified region."),
         click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE", help="Parameter or setting override."),
+        click.option("--max-memory", default=None, metavar="SIZE",
+                     help="Loop files: refuse before any solve when the estimated peak memory exceeds SIZE (e.g. "
+                          "8G; default: the memory this machine has available)."),
     ]):
         fn = opt(fn)
     return fn
 
 
+#: Methods of one-sampler loops (linear, ZOH), best first; and of two-sampler loops, the default first.
+ONE_SAMPLER_METHODS = ("lifted", "tight", "closed-form")
+TWO_SAMPLER_METHODS = ("small-gain", "two-timer")
+
+
+def resolve_method(method: str, samplers: int, name: str) -> str:
+    """The method to run for a loop with ``samplers`` samplers: ``auto`` becomes the best that applies; an explicit
+    method that does not apply is a usage error (exit 2) naming what does, never silently replaced."""
+    methods = ONE_SAMPLER_METHODS if samplers == 1 else TWO_SAMPLER_METHODS
+    if method == "auto":
+        return methods[0] if samplers == 1 else "auto"      # two samplers: certify_auto (small gain, two-timer)
+    if method not in methods:
+        kind = "one sampler" if samplers == 1 else f"{samplers} samplers"
+        raise click.UsageError(f"--method {method} does not apply to {name}, which has {kind}. Fix: use one of "
+                               f"{', '.join(methods)}, or leave --method out (auto: {methods[0]})")
+    return method
+
+
 def _methods(method: str) -> tuple[str, ...]:
     """Methods ``tau-bounds`` computes for one sampler: closed form and tight always, the chosen one too."""
-    if method == "two-timer":
-        raise click.UsageError("--method two-timer is for two-sampler loops; a one-sampler loop takes tight, "
-                               "closed-form or lifted")
     return ("closed-form", "tight") + ((method,) if method not in ("closed-form", "tight") else ())
 
 
@@ -176,7 +189,7 @@ def _search_settings(method: str, front: bool, tau_hi, front_grid):
     from .certify import CertifySettings
 
     kw = {"front": front}
-    if method != "two-timer":
+    if method in ONE_SAMPLER_METHODS:
         kw["linear_method"] = method
     if tau_hi is not None:
         if not 0 < tau_hi <= MAX_TAU_HI:
@@ -195,11 +208,14 @@ def _search_settings(method: str, front: bool, tau_hi, front_grid):
 
 
 def _run_model(method: str, loop, problem, settings, bar):
-    """The general pipeline (small gain for two samplers), or the two-timer certificate (``--method two-timer``)."""
-    from .certify import certify, certify_two_timer
+    """The general pipeline (small gain for two samplers), the two-timer certificate (``--method two-timer``), or
+    for two samplers with ``auto`` :func:`~hai_analysis.certify.certify_auto` (small gain, then two-timer)."""
+    from .certify import certify, certify_auto, certify_two_timer
 
     if method == "two-timer":
         return certify_two_timer(loop, problem, settings, progress=bar)
+    if method == "auto" and len(loop.samplers) == 2:
+        return certify_auto(loop, problem, settings, progress=bar)
     return certify(loop, problem, settings, progress=bar)
 
 
@@ -220,12 +236,13 @@ def register(main: click.Group) -> None:
     @click.option("--tau-hi", type=float, default=None,
                   help="Upper end of the tau search [s] (default: CertifySettings.tau_hi, 8 s).")
     @click.option("--front-grid", default=None, metavar="T1,T2,...",
-                  help="tau_p values of the trade-off front [s] (default 0.1,0.25,0.5,0.75,1,1.5,2).")
+                  help="tau_p values of the trade-off front [s] (default 0.1,0.25,0.5,0.75,1,1.5,2); the "
+                       "largest tau_c of each is found by its own bisection on the search bracket.")
     @click.option("--max-rate", is_flag=True,
                   help="Linear loop, --method lifted: maximise the certified decay rate at the tau found (or --tau).")
     @quiet_option
-    def certify(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau, tau_p, tau_c, out,
-                force, as_json, no_front, tau_hi, front_grid, max_rate, quiet):
+    def certify(model, mode, method, manifold, items, no_hooks, region_radius, overrides, max_memory, tau, tau_p,
+                tau_c, out, force, as_json, no_front, tau_hi, front_grid, max_rate, quiet):
         """Certify MODEL: tau bounds with a checkable certificate, or 'not certified' and why."""
         from contextlib import ExitStack
 
@@ -247,12 +264,13 @@ def register(main: click.Group) -> None:
                 if _is_file_model(model):
                     if tau is None and (tau_p is not None or tau_c is not None):
                         raise click.UsageError("a linear loop has one sampler: use --tau")
-                    if max_rate and method != "lifted":
+                    if max_rate and method not in ("lifted", "auto"):
                         raise click.UsageError("--max-rate needs --method lifted (the other methods certify a fixed "
                                                "decay rate)")
                     lin = _linear(model)
-                    _methods(method)                     # refuses two-timer for one sampler
-                    _large_loop_note(lin, (method or "tight",), quiet, as_json)
+                    method = resolve_method(method, 1, lin.name)
+                    _check_cost(lin, (method,), max_memory, quiet, as_json)
+                    _large_loop_note(lin, (method,), quiet, as_json)
                     bar(0, expect=1)
                     cert = certify_linear(lin, method=method, tau=tau, rate="max" if max_rate else "fixed")
                     bar()
@@ -262,6 +280,8 @@ def register(main: click.Group) -> None:
                                                "lifted; the two-timer certificate maximises its rate already")
                     loop, problem = _builtin(model, overrides, mode, items, manifold, no_hooks, region_radius, tau,
                                              tau_p, tau_c)
+                    method = resolve_method(method, len(loop.samplers), loop.name)
+                    settings = _search_settings(method, not no_front, tau_hi, front_grid)
                     cert = _run_model(method, loop, problem, settings, bar)
                 text = cert.summary()
                 if out is not None:
@@ -280,11 +300,12 @@ def register(main: click.Group) -> None:
     @click.option("--tau-hi", type=float, default=None,
                   help="Upper end of the tau search [s], two samplers (default: CertifySettings.tau_hi, 8 s).")
     @click.option("--front-grid", default=None, metavar="T1,T2,...",
-                  help="tau_p values of the trade-off front [s] (default 0.1,0.25,0.5,0.75,1,1.5,2).")
+                  help="tau_p values of the trade-off front [s] (default 0.1,0.25,0.5,0.75,1,1.5,2); the "
+                       "largest tau_c of each is found by its own bisection on the search bracket.")
     @click.option("--json", "as_json", is_flag=True, help="Print the bounds as JSON.")
     @quiet_option
-    def tau_bounds(model, mode, method, manifold, items, no_hooks, region_radius, overrides, tau_hi, front_grid,
-                   as_json, quiet):
+    def tau_bounds(model, mode, method, manifold, items, no_hooks, region_radius, overrides, max_memory, tau_hi,
+                   front_grid, as_json, quiet):
         """Print the admissible tau bounds of MODEL and, for two samplers, the trade-off front."""
         from .certify import CertifySettings, certify_linear, exact_periodic_limit
         from .certify import certify as run
@@ -293,6 +314,8 @@ def register(main: click.Group) -> None:
             with progress_bar("tau-bounds", quiet, as_json) as bar:
                 if _is_file_model(model):
                     lin = _linear(model)
+                    method = resolve_method(method, 1, lin.name)
+                    _check_cost(lin, _methods(method), max_memory, quiet, as_json)
                     _large_loop_note(lin, _methods(method), quiet, as_json)
                     bar(0, expect=len(_methods(method)))
                     certs = {}
@@ -304,6 +327,7 @@ def register(main: click.Group) -> None:
                 else:
                     loop, problem = _builtin(model, overrides, mode, items, manifold, no_hooks, region_radius, None,
                                              None, None)
+                    method = resolve_method(method, len(loop.samplers), loop.name)
                     if len(loop.samplers) == 1:
                         bar(0, expect=len(_methods(method)))     # one step each; the runs' own totals not added
                         certs = {m: run(loop, problem, CertifySettings(linear_method=m),
@@ -312,10 +336,12 @@ def register(main: click.Group) -> None:
                     else:
                         cert = _run_model(method, loop, problem, _search_settings(method, True, tau_hi, front_grid),
                                           bar)
-                        data = {"status": cert.status.value, "taus": cert.taus, "front": cert.front,
+                        data = {"status": cert.status.value, "kind": cert.kind, "taus": cert.taus,
+                                "front": cert.front, "search": cert.search, "methods_tried": cert.methods_tried,
                                 "operating_point": cert.operating_point, "reason": cert.reason}
-                        text = cert.summary() + "\n  front (tau_p, largest tau_c): " + (", ".join(
-                            f"({a:g}, {b:g})" for a, b in cert.front) or "none")
+                        text = (cert.summary() + "\n  front (tau_p, largest tau_c; >= where the search ceiling "
+                                f"tau_hi = {cert.search.get('tau_hi', float('nan')):g} s was reached): "
+                                + cert.front_text())
                         certs = None
             if certs is not None:
                 data = {"model": name, "exact_periodic_limit": exact,
@@ -365,7 +391,3 @@ def register(main: click.Group) -> None:
         _emit(data, as_json, text)
         if not report.accepted:
             sys.exit(EXIT_NEGATIVE)
-
-    from ._cli_validate import validate_command
-
-    main.add_command(validate_command(), "validate")

@@ -18,7 +18,7 @@ EXIT_NEGATIVE = 1
 #: Bad input: the message names the problem and the fix.
 EXIT_BAD_INPUT = 2
 #: Internal error on valid input: a numerical routine failed (a certificate with status
-#: ``numerical_error``, or :class:`hai_analysis.certify._status.NumericalError`), or an unexpected exception
+#: ``numerical_error``, or :class:`hai_analysis.certify.core._status.NumericalError`), or an unexpected exception
 #: escaped a command (a bug; :class:`HaiGroup`); not the user's fault, and the message asks for a report.
 EXIT_INTERNAL = 3
 
@@ -98,11 +98,11 @@ class HaiGroup(click.Group):
 def fail(exc: Exception) -> None:
     """Print ``error: <message>`` on standard error and exit with :data:`EXIT_BAD_INPUT`.
 
-    A numerical failure on valid input (:class:`hai_analysis.certify._status.NumericalError`) is not the
+    A numerical failure on valid input (:class:`hai_analysis.certify.core._status.NumericalError`) is not the
     user's fault: it exits with :data:`EXIT_INTERNAL` and asks for a report instead. With ``--debug`` the
     traceback is printed first.
     """
-    from .certify._status import NumericalError
+    from .certify import NumericalError
 
     _traceback(exc)
     if isinstance(exc, (NumericalError, ArithmeticError)):

@@ -49,7 +49,7 @@ def _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau) -> None
 
 def _interrupted(what: str) -> None:
     """Ctrl-C: say what is kept and exit with :data:`~hai_analysis.validate._outdir.EXIT_INTERRUPTED` (no traceback)."""
-    from .validate._outdir import EXIT_INTERRUPTED
+    from .validate import EXIT_INTERRUPTED
 
     click.echo(f"interrupted: {what}", err=True)
     sys.exit(EXIT_INTERRUPTED)
@@ -91,9 +91,9 @@ def register(main: click.Group) -> None:
 
         SPEC names any built-in model in [model] name (docs/sweeps.md)."""
         from .validate import SweepSpec, run_sweep
-        from .validate._outdir import PartFileWarning
-        from .validate._sweep import parts_dir_of
-        from .validate._sweep_runs import chunk_plan
+        from .validate import PartFileWarning
+        from .validate import parts_dir_of
+        from .validate import chunk_plan
 
         parsed = None
         try:
@@ -222,13 +222,14 @@ def validate_command() -> click.Command:
         --falsify do not apply); for built-in models it is optional (rebuilt from the certificate).
         With --out, an interrupted run (Ctrl-C, a killed process) resumes when the same command is run again."""
         from ._atomic import atomic_write
-        from ._cli_certify import _is_file_model, _is_model_file, _linear, _not_a_loop_file_certificate, _rebuilt
+        from ._cli_models import (is_file_model as _is_file_model, is_model_file as _is_model_file, linear as _linear,
+                                  not_a_loop_file_certificate as _not_a_loop_file_certificate, rebuilt as _rebuilt)
         from .certify import load_certificate
         from .validate import falsify_certificate, validate_any
-        from .validate._arc_parts import ARC_BATCH
-        from .validate._cert_validation import VALIDATION_HORIZON
-        from .validate._outdir import PartFileWarning, folder_lock, remove_if_empty, remove_parts
-        from .validate._validate_any import validation_parts
+        from .validate import ARC_BATCH
+        from .validate import VALIDATION_HORIZON
+        from .validate import PartFileWarning, folder_lock, remove_if_empty, remove_parts
+        from .validate import validation_parts
 
         parts = None
         caught = []

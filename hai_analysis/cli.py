@@ -119,7 +119,7 @@ def models_export(name, out, force, overrides) -> None:
 
     from ._atomic import atomic_write, check_out_file
     from .library import parse_overrides, resolve_model
-    from .library._export import export_model
+    from .library import export_model
 
     try:
         check_out_file(out, force=force)
@@ -160,14 +160,14 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
     The outputs are written together into a temporary folder beside --out and then moved into it, so a
     failure leaves the old outputs of --out as they were."""
     from .library import parse_overrides, resolve_model
-    from .reporting._run_summary import atomic_write_text, run_figures, run_summary
+    from .reporting import atomic_write_text, run_figures, run_summary
     from .simulate import simulate as run
 
     try:
         if tau is not None and (tau_p is not None or tau_c is not None):
             raise click.UsageError("give either --tau or --tau-p/--tau-c, not both")
         if not 0 < horizon <= MAX_HORIZON:                    # also refuses NaN
-            from .simulate._settings import DEFAULT_MAX_STEP
+            from .simulate import DEFAULT_MAX_STEP
 
             cost = (f": {horizon:g} s would be {horizon / DEFAULT_MAX_STEP:.0e} grid points at max_step "
                     f"{DEFAULT_MAX_STEP:g} s, the cap allows {MAX_HORIZON / DEFAULT_MAX_STEP:.0e}"
@@ -274,7 +274,7 @@ def paper(out_dir, as_json, quiet, force):
 
     Takes about 6 s (measured on 2 cores); the outputs are written together (all or nothing) into --out."""
     from .reporting import make_figures, paper_report, run_paper_missions
-    from .reporting._run_summary import atomic_write_text
+    from .reporting import atomic_write_text
 
     try:
         check_out_folder(out_dir, ("report.json",))
@@ -299,9 +299,11 @@ def paper(out_dir, as_json, quiet, force):
 
 from ._cli_certify import register as _register_certify  # noqa: E402
 from ._cli_validate import register as _register_validate  # noqa: E402
+from ._cli_validate import validate_command as _validate_command  # noqa: E402
 
 _register_validate(main)
-_register_certify(main)          # registers `validate` for every certificate kind, after the sweep commands
+_register_certify(main)
+main.add_command(_validate_command(), "validate")      # for every certificate kind, after the sweep commands
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -23,6 +23,20 @@ from hai_analysis.blocks import (  # noqa: E402
 from hai_analysis.loop import assemble  # noqa: E402
 
 
+def pytest_report_header(config):
+    """Name the BLAS library and kernel of this run (numerical failures can depend on it: issue 21)."""
+    import os
+
+    import numpy  # noqa: F401  (loads the BLAS libraries threadpoolctl reports)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    libs = sorted({f"{i.get('internal_api')} {i.get('version')} kernel {i.get('architecture', '?')}"
+                   for i in threadpool_info() if i.get("user_api") == "blas"})
+    env = ", ".join(f"{k}={os.environ[k]}" for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ)
+    return f"blas: {'; '.join(libs) or 'none found'} ({env or 'OPENBLAS_CORETYPE unset'})"
+
+
 def build_toy_loop(commander_protocol: str = "zoh", with_time: bool = False):
     """Scalar loop: X' = -a X + b R (+ E_a(t)), Ya = X, ZOH status, Ys = S,
     P' = Ys - P, T' = k (P - T), Yc = g T, and ZOH or FOH into R."""

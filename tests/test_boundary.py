@@ -1,4 +1,4 @@
-"""Empirical stability boundaries: the linear benchmark of PAPER-NOTES section 3 (known exact
+"""Empirical stability boundaries: the linear benchmark of docs/certify.md, closed form (known exact
 periodic limit) as a HybridSystem and as the built-in ClosedLoop ``tabuada2007`` (samplers and
 convergence from the loop and the registry, also through the CLI), the monotonicity report,
 the commander block and the figure.
@@ -27,7 +27,7 @@ from hai_analysis.validate import EQUILIBRIUM_TOL, empirical_boundary, equilibri
 A = np.array([[0.0, 1.0], [-2.0, 3.0]])
 B = np.array([[0.0], [1.0]])
 K = np.array([[1.0, -4.0]])
-#: The closed-form emulation bound of PAPER-NOTES section 3 (s).
+#: The closed-form emulation bound of docs/certify.md, closed form (s).
 CLOSED_FORM_TAU = 0.16186
 #: Horizon long enough for the decay criterion to resolve the boundary to BOUNDARY_ACCURACY.
 LINEAR_HORIZON = 40.0

@@ -9,7 +9,7 @@ from sampled_map import sampled_map
 
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
 from hai_analysis.certify._corpus import classic_loops
-from hai_analysis.certify._status import CertificateStatus
+from hai_analysis.certify.core._status import CertificateStatus
 
 CLASSIC = classic_loops()
 

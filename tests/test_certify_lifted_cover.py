@@ -10,7 +10,7 @@ from hai_analysis.certify._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_R
 from hai_analysis.certify._lifted_search import LIFTED_MAX_SPLIT, LIFTED_SPLIT_TARGET, lifted_feasible
 from hai_analysis.certify._lifted_cover import cover_interval
 from hai_analysis.certify._lifted_sdp import LiftedSDP
-from hai_analysis.certify._status import CertificateStatus
+from hai_analysis.certify.core._status import CertificateStatus
 
 CLASSIC = classic_loops()
 

@@ -91,7 +91,10 @@ def test_cli_max_rate(tmp_path):
                                "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert json.loads(out.read_text())["constants"]["rate"] == "max" and "maximised" in res.output
-    for args in (["certify", str(LOOP_FILE), "--max-rate"], ["certify", "linear_hai", "--max-rate"]):
+    for args in (["certify", str(LOOP_FILE), "--method", "tight", "--max-rate"], ["certify", "linear_hai", "--max-rate"]):
         bad = tmp_path / "bad.json"
         res = runner.invoke(main, [*args, "--out", str(bad)])
         assert res.exit_code == 2 and "--max-rate" in res.output and not bad.exists(), res.output
+    # with no --method a loop file takes the lifted method, so --max-rate applies
+    res = runner.invoke(main, ["certify", str(LOOP_FILE), "--tau", "0.3", "--max-rate", "--json"])
+    assert res.exit_code == 0 and json.loads(res.output)["method"] == "lifted", res.output

@@ -27,43 +27,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize_scalar
 
 from hai_analysis._cli_common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NEGATIVE
-from hai_analysis._errors import HaiError, ParameterError
 from hai_analysis.certify import (SCHEMA_PATH, Certificate, CertificateStatus, LinearLoop, certify_linear,
-                                  classic_loops, emulation_data, exact_periodic_limit, hinf_norm, linear_corpus,
-                                  phi_ode_tau, closed_form_tau, random_loop, verify)
-from hai_analysis.certify._status import NumericalError, margin_of
+                                  exact_periodic_limit, phi_ode_tau, closed_form_tau, verify)
+from hai_analysis.certify.core._status import margin_of
 
-TAB = classic_loops()["tabuada2007"]
+from scaled_loops import BIG, SMALL, STIFF, TAB
+
 METHODS = ("closed-form", "tight")
 #: Relative agreement of tau* across scalings and similarities (both methods).
 TAU_REL = 1e-6
-#: Relative agreement of hinf_norm with the independent frequency sweep.
-HINF_REL = 1e-8
 
-
-def time_scaled(loop: LinearLoop, s: float) -> LinearLoop:
-    return LinearLoop(s * loop.A, s * loop.B, loop.K, loop.C, name=f"{loop.name}-t{s:g}")
-
-
-def similar(loop: LinearLoop, t_diag) -> LinearLoop:
-    T = np.diag(t_diag)
-    Ti = np.diag(1.0 / np.asarray(t_diag, dtype=float))
-    return LinearLoop(Ti @ loop.A @ T, Ti @ loop.B, loop.K, loop.C @ T, name=f"{loop.name}-similar")
-
-
-STIFF = LinearLoop([[-1.0, 1e8], [0.0, -2.0]], [[0.0], [1.0]], [[0.0, -5.0]], name="stiff-1e8")
-SMALL = {
-    "stiff": STIFF,
-    "tab-t1e8": time_scaled(TAB, 1e8),
-    "tab-t1e-8": time_scaled(TAB, 1e-8),
-    "tab-t0.1": time_scaled(TAB, 0.1),
-    "tab-t0.2": time_scaled(TAB, 0.2),
-    "tab-similar": similar(TAB, [1.0, 1e6]),
-}
-BIG = random_loop(np.random.default_rng(0), 30, 8, name="lqr-30")
 
 _CACHE: dict = {}
 
@@ -79,68 +54,6 @@ def cert(name: str, method: str):
 
 def _loop(name):
     return TAB if name == "tab" else BIG if name == "big" else SMALL[name]
-
-
-# --- the independent H-infinity cross-check ------------------------------------------------------------
-
-def _sigma(A, B, C, w):
-    n = A.shape[0]
-    out = []
-    for chunk in np.array_split(np.atleast_1d(w), max(1, len(np.atleast_1d(w)) // 400)):
-        M = 1j * chunk[:, None, None] * np.eye(n)[None] - A[None]
-        G = C[None] @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (chunk.size,) + B.shape))
-        out.append(np.linalg.svd(G, compute_uv=False)[:, 0])
-    return np.concatenate(out)
-
-
-def sweep_hinf(A, B, C, points: int = 3000, refine: int = 3) -> float:
-    """Dense log-spaced sweep of sigma_max(C (jwI - A)^-1 B) in the loop's own coordinates, then a bounded
-    scalar maximisation (Brent, in log w) around each of the best ``refine`` local maxima of the grid."""
-    lam = np.linalg.eigvals(A)
-    mod = np.abs(lam)
-    w = np.unique(np.concatenate([[0.0], np.logspace(np.log10(mod.min()) - 3, np.log10(mod.max()) + 3, points),
-                                  mod, np.abs(lam.imag)]))
-    vals = _sigma(A, B, C, w)
-    best = float(vals.max())
-    peaks = [i for i in range(1, len(w) - 1) if vals[i] >= vals[i - 1] and vals[i] >= vals[i + 1]]
-    for i in sorted(peaks, key=lambda k: -vals[k])[:refine]:
-        res = minimize_scalar(lambda lw: -_sigma(A, B, C, np.exp(lw))[0],
-                              bounds=(math.log(w[i - 1]) if w[i - 1] > 0 else math.log(w[i]) - 30.0,
-                                      math.log(w[i + 1])), method="bounded", options={"xatol": 1e-12})
-        best = max(best, -float(res.fun))
-    return best
-
-
-HINF_LOOPS = [*SMALL.values(), TAB, BIG, *linear_corpus(50)]
-
-
-@pytest.mark.parametrize("loop", HINF_LOOPS, ids=lambda lp: lp.name)
-def test_hinf_agrees_with_frequency_sweep(loop):
-    acl, be, ch, _ = emulation_data(loop)
-    h = hinf_norm(acl, be, ch)
-    s = sweep_hinf(acl, be, ch)
-    # the sweep is a realised value (a lower bound); hinf_norm returns the upper end of its bracket
-    assert s <= h * (1 + 1e-12)
-    assert (h - s) / s < HINF_REL
-
-
-#: A 26-state, 1-input LQR loop of the completeness corpus (``r086-n26m1``, benchmarks/completeness_corpus.py,
-#: seed 20260808) with ``||A + BKC|| = 2.7e6`` and a sharp peak of ``sigma_max`` near 22 rad/s.  Its realised
-#: ``sigma_max`` once exceeded a bracket whose axis test had missed an ill-conditioned candidate, and
-#: ``hinf_norm`` raised "bracket reopened"; it now brackets again from that realised lower bound.
-REOPENED = Path(__file__).with_name("data") / "hinf_reopened_26.loop.json"
-
-
-def test_hinf_rebrackets_when_a_realised_value_exceeds_the_bracket():
-    d = json.loads(REOPENED.read_text())
-    loop = LinearLoop(d["A"], d["B"], d["K"], d["C"], name=d["name"])
-    acl, be, ch, _ = emulation_data(loop)
-    h = hinf_norm(acl, be, ch)
-    s = sweep_hinf(acl, be, ch)
-    assert s <= h * (1 + 1e-12)
-    # the peak is sharp: Brent in log w stops 2e-8 below the bisection's realised lower end (which is itself
-    # a sigma_max value, within 1e-10 of h), so the agreement is stated at 1e-7 here
-    assert (h - s) / s < 1e-7
 
 
 #: ``r083-n22m2`` of the completeness corpus (22 states, 2 inputs): the Riccati construction finds no
@@ -161,31 +74,6 @@ def test_closed_form_widens_the_gamma_slack_until_the_riccati_route_holds():
     assert slack in GAMMA_SLACKS and slack > 1e-2 and cert.constants["P_source"] == "riccati"
     assert cert.constants["gamma"] == pytest.approx(cert.constants["gamma_hinf"] * (1 + slack), rel=1e-15)
     assert cert.tau_star < exact_periodic_limit(loop)
-
-
-def test_hinf_of_the_issue_example_and_its_invariances():
-    A = np.array([[-1.0, 1e8], [0.0, -2.0]])
-    B, C = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]])
-    # G(s) = 1e8 / ((s + 1)(s + 2)): peak at w = 0, 5e7 (relative 1e-9)
-    assert hinf_norm(A, B, C) == pytest.approx(5e7, rel=1e-9)
-    acl, be, ch, _ = emulation_data(TAB)
-    ref = hinf_norm(acl, be, ch)
-    assert ref == pytest.approx(7.25616, abs=1e-4)
-    for s in (1e8, 1e-8, 0.1):            # time scaling: A, B -> s A, s B
-        assert hinf_norm(s * acl, s * be, ch) == pytest.approx(ref, rel=1e-9)
-    for k in (1e-12, 1e12):               # amplitude: the norm scales with |B|
-        assert hinf_norm(acl, k * be, ch) == pytest.approx(k * ref, rel=1e-9)
-    T = np.diag([1.0, 1e6])
-    Ti = np.diag([1.0, 1e-6])
-    assert hinf_norm(Ti @ acl @ T, Ti @ be, ch @ T) == pytest.approx(ref, rel=1e-9)
-
-
-def test_hinf_errors_are_not_bad_input():
-    with pytest.raises(ParameterError, match="Hurwitz"):        # not Hurwitz: misuse, as before
-        hinf_norm([[1.0]], [[1.0]], [[1.0]])
-    with pytest.raises(NumericalError):
-        hinf_norm([[-1.0, np.inf], [0.0, -2.0]], [[0.0], [1.0]], [[1.0, 0.0]])
-    assert not issubclass(NumericalError, (HaiError, ValueError))
 
 
 # --- the corpus: both methods, verification, soundness ---------------------------------------------------
@@ -317,7 +205,7 @@ def test_failing_routine_gives_numerical_error_certificate(monkeypatch, tmp_path
     def broken(*_a, **_k):
         raise np.linalg.LinAlgError("Array must not contain infs or NaNs")
 
-    monkeypatch.setattr(mod, "hinf_norm", broken)
+    monkeypatch.setattr(mod, "hinf_bound", broken)
     c = certify_linear(TAB, "closed-form")
     assert c.status is CertificateStatus.NUMERICAL_ERROR
     assert "hinf_norm" in c.reason and c.tau_star is None

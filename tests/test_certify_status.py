@@ -8,7 +8,7 @@ import pytest
 from hai_analysis._errors import ParameterError
 from hai_analysis.certify import (CVXPY_STATUS_TABLE, CertificateStatus, LinearLoop, certify_brl, certify_linear,
                                   classic_loops, exact_periodic_limit)
-from hai_analysis.certify._status import margin_of, solve_problem
+from hai_analysis.certify.core._status import margin_of, solve_problem
 
 ALL_CVXPY_STATUSES = [cps.OPTIMAL, cps.OPTIMAL_INACCURATE, cps.INFEASIBLE, cps.INFEASIBLE_INACCURATE,
                       cps.UNBOUNDED, cps.UNBOUNDED_INACCURATE, cps.INFEASIBLE_OR_UNBOUNDED, cps.USER_LIMIT,
@@ -71,8 +71,8 @@ def test_solve_problem_retries_inaccurate_and_failed_solves_with_other_settings(
     """An inaccurate optimum and a raised SolverError are solved again with the next Clarabel settings; an
     infeasible_inaccurate answer is not (it is the usual answer of an infeasible bisection step); the
     reason lists every attempt and the time is their sum."""
-    import hai_analysis.certify._status as mod
-    from hai_analysis.certify._status import CVXPY_RETRY_SETTINGS, CertificateStatus, SolveOutcome, solve_problem
+    import hai_analysis.certify.core._status as mod
+    from hai_analysis.certify.core._status import CVXPY_RETRY_SETTINGS, CertificateStatus, SolveOutcome, solve_problem
 
     def scripted(*answers):
         seen = []

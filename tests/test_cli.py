@@ -103,7 +103,8 @@ def test_verify_stored_certificate_and_reject_edited(runner, tmp_path):
 
 def test_certify_requested_tau_and_refusal(runner, tmp_path):
     out = tmp_path / "c.json"
-    res = runner.invoke(main, ["certify", "search_and_rescue", "--tau-p", "0.2", "--tau-c", "0.5", "--out", str(out)])
+    res = runner.invoke(main, ["certify", "search_and_rescue", "--tau-p", "0.2", "--tau-c", "0.5", "--no-front",
+                               "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert out.is_file() and "tau_p* = 0.2" in res.output
     res = runner.invoke(main, ["certify", "search_and_rescue", "--manifold", "reference", "--json"])

@@ -278,12 +278,14 @@ def test_simulate_failure_leaves_the_old_outputs_intact(runner, tmp_path, monkey
     assert runner.invoke(main, [*SIM, "--out", str(out)]).exit_code == 0
     old = snapshot(out)
     assert set(old) == {"arc.npz", "summary.json"}
+    import hai_analysis.reporting as reporting
     from hai_analysis.reporting import _run_summary
 
     def read_only(path, text):
         raise PermissionError(13, "Permission denied", str(path))
 
-    monkeypatch.setattr(_run_summary, "atomic_write_text", read_only)     # summary.json cannot be written
+    for mod in (reporting, _run_summary):                                   # summary.json cannot be written
+        monkeypatch.setattr(mod, "atomic_write_text", read_only)
     res = runner.invoke(main, [*SIM, "--horizon", "3", "--out", str(out)])
     refused(res, "cannot write the outputs", "Permission denied", "nothing was written")
     assert snapshot(out) == old                                           # no new arc beside the old summary

@@ -35,7 +35,7 @@ def test_simulate_certify_verify_validate_a_model_file(runner, tmp_path):
                                "--no-figures", "--out", str(tmp_path / "s"), "--json"])
     assert res.exit_code == 0, res.output
     cert = tmp_path / "c.json"
-    res = runner.invoke(main, ["certify", str(LINEAR), "--tau", "0.3", "--out", str(cert), "--json"])
+    res = runner.invoke(main, ["certify", str(LINEAR), "--tau", "0.3", "--no-front", "--out", str(cert), "--json"])
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert data["model"]["source"] == "file" and data["taus"] == {"plant": 0.3, "commander": 0.3}
@@ -47,7 +47,7 @@ def test_simulate_certify_verify_validate_a_model_file(runner, tmp_path):
 
 def test_an_edited_model_file_does_not_verify_an_old_certificate(runner, tmp_path):
     cert = tmp_path / "c.json"
-    assert runner.invoke(main, ["certify", str(LINEAR), "--tau", "0.3", "--out", str(cert)]).exit_code == 0
+    assert runner.invoke(main, ["certify", str(LINEAR), "--tau", "0.3", "--no-front", "--out", str(cert)]).exit_code == 0
     edited = tmp_path / "edited.toml"
     edited.write_text(LINEAR.read_text() + "\n# a comment changes the file\n")
     res = runner.invoke(main, ["verify", str(cert), str(edited)])
@@ -58,7 +58,7 @@ def test_the_papers_example_as_a_file_is_the_built_in_model_with_its_hooks(runne
     """Same fingerprint as the stored certificate; certification goes through the example's hooks."""
     stored = json.loads((MODELS.parent.parent / "certificates" / "search_and_rescue" / "forced.json").read_text())
     res = runner.invoke(main, ["certify", str(MODELS / "search_and_rescue.toml"), "--tau-p", "0.2", "--tau-c", "0.5",
-                               "--json"])
+                               "--no-front", "--json"])
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert data["fingerprint"] == stored["fingerprint"] and data["model"]["source"] == "builtin"

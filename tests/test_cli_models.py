@@ -21,8 +21,8 @@ def runner():
 @pytest.fixture(scope="module")
 def linear_cert(runner, tmp_path_factory):
     out = tmp_path_factory.mktemp("lin") / "c.json"
-    res = runner.invoke(main, ["certify", "linear_hai", "--tau-p", "0.2", "--tau-c", "0.5", "--out", str(out),
-                               "--json"])
+    res = runner.invoke(main, ["certify", "linear_hai", "--tau-p", "0.2", "--tau-c", "0.5", "--no-front", "--out",
+                               str(out), "--json"])
     assert res.exit_code == 0, res.output
     data = json.loads(res.output.split("\nwrote")[0]) if "\nwrote" in res.output else json.loads(res.output)
     assert data["taus"] == {"plant": 0.2, "commander": 0.5}
@@ -107,7 +107,7 @@ def test_bad_input_names_the_problem(runner, args, message):
 
 
 def test_tau_bounds_of_a_two_sampler_model_with_other_tau_names(runner):
-    res = runner.invoke(main, ["tau-bounds", "linear_hai", "--json"])
+    res = runner.invoke(main, ["tau-bounds", "linear_hai", "--front-grid", "1", "--json"])
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert data["status"] == "certified" and data["taus"]["plant"] == data["taus"]["commander"] > 1.0

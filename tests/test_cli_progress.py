@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 LINEAR = ROOT / "certificates" / "linear"
 VALIDATE = ["validate", str(LINEAR / "tabuada2007.closed-form.json"), str(LINEAR / "tabuada2007.loop.json"),
             "--runs", "3"]
-CERTIFY = ["certify", "linear_hai", "--tau", "0.3"]
+CERTIFY = ["certify", "linear_hai", "--tau", "0.3", "--tau-hi", "0.5", "--front-grid", "0.1"]
 FORCED, UNSET = {ENV_VAR: "1"}, {ENV_VAR: None}
 
 
@@ -119,7 +119,7 @@ def test_validate_shows_no_bar(runner, extra, env):
 def test_certify_shows_a_bar_over_its_solves_when_forced(runner):
     res = runner.invoke(main, CERTIFY, env=FORCED)
     assert res.exit_code == 0, res.output
-    assert _has_bar(res.stderr, "certify", "8/8")      # the requested taus, then the 7 points of the front
+    assert _has_bar(res.stderr, "certify", "2/2")      # the requested taus, then the one point of the front
     assert "certified" in res.stdout and "certify:" not in res.stdout
 
 

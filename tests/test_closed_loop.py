@@ -67,7 +67,7 @@ def test_both_samplers_due_give_two_successive_jumps():
 
 @pytest.mark.parametrize("tau", [0.1, 1.0])
 def test_paper_loop_dwell_time_and_timers(paper_loop, tau):
-    """Timers are never below tau at a jump and j <= t / tau_a + 1 on every pair (PAPER-NOTES 2.3)."""
+    """Timers are never below tau at a jump and j <= t / tau_a + 1 on every pair (docs/certify.md)."""
     from hai_analysis.library import mission_initial_state
 
     z0 = mission_initial_state(paper_loop, "C")

@@ -101,8 +101,9 @@ def test_the_manual_mode_loop_is_refused_for_the_reason_its_header_states(runner
     f = str(path("goal_search_manual_mode"))
     res = runner.invoke(main, ["certify", f])
     assert res.exit_code == 1 and "plant sampler's jump" in res.output and "e_u" in res.output, res.output
-    res = runner.invoke(main, ["certify", f, "--set", "schedule_weight=0"])
+    res = runner.invoke(main, ["certify", f, "--method", "small-gain", "--set", "schedule_weight=0"])
     assert res.exit_code == 1 and "block commander" in res.output and "infeasible" in res.output, res.output
+    # (with no --method the two-timer method then certifies it, tau* = 0.417 s: docs/example_models.md; 3 min)
 
 
 @pytest.mark.parametrize("name", CERTIFIABLE)

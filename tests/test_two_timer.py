@@ -131,7 +131,8 @@ def test_stored_example_certificate_is_accepted_and_beats_the_small_gain_front(s
     rep = verify_certificate(stored, loop, prob)
     assert rep.accepted, [c for c in rep.checks if not c.passed]
     names = [c.name for c in rep.checks]
-    assert "positivity, flow and jump claims (exact rational)" in names
+    exact = [c for c in rep.checks if c.name.startswith("every claim proved exactly")]
+    assert len(exact) == 1 and exact[0].passed and "claims proved on the exact rational matrices" in exact[0].detail
     sg = load_certificate(ROOT / "certificates" / "search_and_rescue" / "forced.json")
     assert stored.tau_p_star > sg.tau_p_star and stored.tau_c_star > sg.tau_c_star
     front = dict(map(tuple, stored.front))
@@ -231,7 +232,7 @@ def test_cli_refuses_two_timer_for_one_sampler(model, tmp_path):
     out = tmp_path / "c.json"
     res = _cli("certify", model, "--method", "two-timer", "--out", str(out), "--quiet")
     assert res.exit_code == 2, res.output
-    assert "two-sampler" in res.output and not out.exists()
+    assert "does not apply" in res.output and "one sampler" in res.output and not out.exists()
 
 
 @pytest.mark.parametrize("args, what", [(("--tau-hi", "-1"), "--tau-hi"), (("--front-grid", "0.1,x"), "--front-grid"),
@@ -258,9 +259,9 @@ def test_cli_validates_the_stored_two_timer_certificate(tmp_path):
 def test_two_sampler_solves_that_end_inaccurate_are_retried_with_other_settings(search, monkeypatch):
     """The first Clarabel attempt is made to end ``optimal_inaccurate``; the search solves again with the next
     settings of the retry list (as the linear methods do), certifies, and its reason lists the attempts."""
-    import hai_analysis.certify._status as status_mod
+    import hai_analysis.certify.core._status as status_mod
     from hai_analysis.certify import solve_block
-    from hai_analysis.certify._status import CVXPY_RETRY_SETTINGS, CertificateStatus, SolveOutcome
+    from hai_analysis.certify.core._status import CVXPY_RETRY_SETTINGS, CertificateStatus, SolveOutcome
 
     real, seen = status_mod._solve_once, []
 

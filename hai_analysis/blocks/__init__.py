@@ -11,6 +11,7 @@ from ._subsystems import (
     SystemDynamics,
 )
 from ._triggers import Signals, TriggerRule
+from ._freeze import as_column, empty
 
 __all__ = [
     "CommanderInterface",
@@ -27,5 +28,5 @@ __all__ = [
     "direct",
     "foh",
     "freeze",
-    "zoh",
+    "zoh", "as_column", "empty",
 ]

@@ -8,7 +8,7 @@ of the system status interface), driven by the sampled input ``y``
     s' = f(y, s, m, t, p),   m' = f_m(...)        between samples
     s+ = g(y, s, m, t, p),   m+ = g_m(...)        at a sample
 
-**How the sampling error is formed** (PAPER-NOTES section 2).  The paper
+**How the sampling error is formed** (docs/model.md).  The paper
 defines the error as *held value minus current value*, ``e = s - y`` in
 offset coordinates; that only makes sense when ``s`` and ``y`` are the
 same kind of signal (ZOH, FOH).  For a jump map that *processes* the

@@ -3,7 +3,7 @@
 Sampler ``i`` samples when its timer has reached the minimum inter-sample
 time **and** the error has become large relative to the state:
 ``eta_i >= tau_i`` and ``V_i(q_i) <= W_i(e_i)`` (paper §III).  The toolkit
-uses the closed, time-regularised sets of PAPER-NOTES section 2.1:
+uses the closed, time-regularised sets of docs/model.md, flow and jump sets:
 
     C_i = {eta_i <= tau_i} ∪ {V_i >= W_i},   D_i = {eta_i >= tau_i} ∩ {V_i <= W_i}.
 

@@ -13,12 +13,13 @@ Linear ZOH loops given as matrices: :class:`LinearLoop` +
 from ._certificate import FORMAT_VERSION, SCHEMA_PATH, Certificate
 from ._certify import certify_linear, emulation_data
 from ._corpus import classic_loops, linear_corpus, random_loop
-from ._hinf import hinf_norm
+from ._hinf import hinf_bound, hinf_norm
+from ._hinf_verify import HinfBound
 from ._lmi import bounded_real_gamma, certify_brl
 from ._loop import LinearLoop
 from ._periodic import discretised_loop_matrix, exact_periodic_limit
 from ._smallgain import LinearSmallGain, check_sandwich
-from ._status import CVXPY_STATUS_TABLE, CertificateStatus, Margin
+from .core._status import CVXPY_STATUS_TABLE, CertificateStatus, Margin
 from ._tau import closed_form_tau, phi_ode_tau
 from ._tight import tight_feasible, tight_tau
 from ._verify import Check, VerificationReport, verify
@@ -38,11 +39,16 @@ from ._two_timer import TwoTimerLMI, TwoTimerSystem
 from ._tt_certificate import TwoTimerCertificate
 from ._tt_lyapunov import TwoTimerLyapunov
 from ._tt_pipeline import certify_two_timer
+from ._auto import certify_auto
 from ._tt_verify import verify_two_timer
+from ._lifted_coords import LiftedCoordinates
+from ._tight import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
+from .core import NumericalError
+from ._resources import ResourceEstimate, available_memory, estimate_linear_cost, format_bytes, parse_memory
 
 __all__ = [
     "FORMAT_VERSION", "SCHEMA_PATH", "Certificate", "certify_linear", "emulation_data", "classic_loops",
-    "linear_corpus", "random_loop", "hinf_norm", "bounded_real_gamma", "certify_brl", "LinearLoop",
+    "linear_corpus", "random_loop", "hinf_norm", "hinf_bound", "HinfBound", "bounded_real_gamma", "certify_brl", "LinearLoop",
     "discretised_loop_matrix", "exact_periodic_limit", "LinearSmallGain", "check_sandwich",
     "CVXPY_STATUS_TABLE", "CertificateStatus", "Margin", "closed_form_tau", "phi_ode_tau",
     "tight_feasible", "tight_tau", "Check", "VerificationReport", "verify",
@@ -52,5 +58,6 @@ __all__ = [
     "CERTIFICATE_KINDS", "load_certificate", "equilibrium_of", "dense_blocks", "problem_blocks", "BlockLyapunov",
     "CertificateLyapunov", "linear_loop_from", "linear_loop_of", "Reduction", "linearise", "manifold_defect",
     "TwoTimerLMI", "TwoTimerSystem", "TwoTimerCertificate", "TwoTimerLyapunov", "certify_two_timer",
-    "verify_two_timer", "rescale_blocks",
+    "verify_two_timer", "certify_auto", "rescale_blocks", "LiftedCoordinates", "TIGHT_FULL_GRID_MAX_ROWS", "TIGHT_MAX_ROWS", "default_segments", "reduced_rows", "NumericalError",
+    "ResourceEstimate", "available_memory", "estimate_linear_cost", "format_bytes", "parse_memory",
 ]

@@ -9,7 +9,7 @@ from pathlib import Path
 from .._errors import CertificateError
 from .._input import is_number
 from ._json_file import check_keys, load_json, save_json
-from ._status import CertificateStatus, Margin
+from .core._status import CertificateStatus, Margin
 
 __all__ = ["Certificate", "FORMAT_VERSION", "SCHEMA_PATH", "REQUIRED_KEYS"]
 

@@ -10,11 +10,12 @@ import numpy as np
 
 from .._errors import ParameterError
 from ._certificate import METHODS, Certificate
-from ._hinf import balance_diagonal, hinf_norm
-from ._lmi import bounded_real_gamma, certify_brl, riccati_brl
+from ._hinf import balance_diagonal, hinf_bound
+from ._lmi import bounded_real_gamma, certify_brl, l_bound_claim, riccati_brl
 from ._loop import LinearLoop
+from .core import FLOAT, Algebra, float_margins
 from ._periodic import exact_periodic_limit, periodic_scan_end
-from ._status import CertificateStatus, NumericalError, margin_of, solver_record
+from .core._status import CertificateStatus, NumericalError, solver_record
 from ._tau import closed_form_tau
 from ._lifted import LIFTED_MARGIN_REL
 from ._lifted_rate import lifted_max_rate, rate_bound
@@ -47,15 +48,13 @@ LIFTED_RATES = ("fixed", "max")
 _NUMERICAL_EXCEPTIONS = (ArithmeticError, ValueError, np.linalg.LinAlgError)
 
 
-def emulation_data(loop: LinearLoop) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def emulation_data(loop: LinearLoop, alg: Algebra = FLOAT):
     """``(A_cl, B_e, C_h, G)``: ``x' = A_cl x + B_e e``, ``H(x) = |C_h x|``, ``e' = -C_h x - G e``.
 
     With ``W(e) = |e|``: ``d|e|/dt <= ||G|| |e| + |C_h x|`` so ``L = ||G|| = ||C B K||``,
-    and ``gamma`` is the H-infinity norm of ``(A_cl, B_e, C_h)``.
+    and ``gamma`` is the H-infinity norm of ``(A_cl, B_e, C_h)``.  In ``alg`` (exact: from the stored data).
     """
-    acl = loop.closed_loop_matrix
-    bk = loop.B @ loop.K
-    return acl, bk, loop.C @ acl, loop.C @ bk
+    return loop.emulation_matrices(alg)
 
 
 def _numeric(routine: str, fn, *args, **kwargs):
@@ -92,10 +91,10 @@ def _hurwitz(acl: np.ndarray) -> bool:
     return bool(np.max(np.linalg.eigvals(acl * (t[None, :] / t[:, None])).real) < 0)
 
 
-def _gamma_hinf(acl, be, ch) -> float | None:
-    """:func:`hinf_norm`, or None when it finds ``A + BKC`` not Hurwitz (infinite norm)."""
+def _gamma_hinf(acl, be, ch):
+    """:func:`hinf_bound` (a proved upper bound and its record), or None when ``A + BKC`` is not Hurwitz."""
     try:
-        return _numeric("hinf_norm", hinf_norm, acl, be, ch)
+        return _numeric("hinf_norm", hinf_bound, acl, be, ch)
     except ParameterError:
         return None
 
@@ -106,10 +105,11 @@ def _closed_form(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
     if not _numeric("eigenvalues of A + BKC", _hurwitz, acl):
         return _cert(*args, CertificateStatus.NOT_CERTIFIED, "closed form: A + BKC is not Hurwitz (no finite gamma)",
                      None, tau_exact, {}, {}, (), t0, 0.0)
-    g_hinf = _gamma_hinf(acl, be, ch)
-    if g_hinf is None:
+    g_bound = _gamma_hinf(acl, be, ch)
+    if g_bound is None:
         return _cert(*args, CertificateStatus.NOT_CERTIFIED, "closed form: A + BKC is not Hurwitz (no finite gamma)",
                      None, tau_exact, {}, {}, (), t0, 0.0)
+    g_hinf = g_bound.upper
     use_sdp = acl.shape[0] <= BRL_SDP_MAX_STATES
     g_lmi = _numeric("bounded_real_gamma", bounded_real_gamma, acl, be, ch)[0] if use_sdp else None
     sig = float(_numeric("numpy.linalg.norm(C B K, 2)", np.linalg.norm, G, 2))
@@ -117,7 +117,7 @@ def _closed_form(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
         raise NumericalError(f"closed form: non-finite constant (gamma_hinf = {g_hinf!r}, ||CBK|| = {sig!r})")
     for l_slack in L_SLACKS:
         L = sig * (1.0 + l_slack)
-        l_margin = margin_of("L^2 I - (CBK)'(CBK) > 0", L**2 * np.eye(G.shape[1]) - G.T @ G)
+        l_margin = float_margins([l_bound_claim(G, L)])[0]
         if l_margin.ok:
             break
     solve_time, tried, source = 0.0, [], None
@@ -140,6 +140,7 @@ def _closed_form(loop: LinearLoop, tau, tau_exact, t0) -> Certificate:
             brl = replace(brl, reason=f"{brl.reason}; Riccati fallback: {ric.reason}")
     constants = _finite_constants({"gamma": gamma, "L": L, "lam": 0.0, "gamma_hinf": g_hinf, "gamma_lmi": g_lmi,
                                    "gamma_slack": g_slack, "L_slack": l_slack, "P_source": source, "W": "|e|",
+                                   "gamma_hinf_verification": g_bound.to_dict(),
                                    "H": "|C (A + B K C) x|"})
     margins = list(brl.margins) + [l_margin]
     lyap = {"P": brl.P.tolist()} if brl.P is not None else {}
@@ -180,6 +181,8 @@ def _tight(loop: LinearLoop, tau, tau_exact, segments, timer, t0) -> Certificate
         else:       # periodic sampling never lost stability in the scan: bracket by the emulation bound
             acl, be, ch, G = emulation_data(loop)
             g = _gamma_hinf(acl, be, ch)
+            if g is not None:
+                g = g.upper
             if g is None:
                 return _cert(*args, CertificateStatus.NOT_CERTIFIED, "tight: A + BKC is not Hurwitz", None,
                              tau_exact, constants, {}, (), t0, 0.0)
@@ -245,14 +248,14 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
     ----------
     loop : LinearLoop
     method : {"tight", "closed-form", "lifted"}, optional
-        ``"closed-form"``: emulation bound ``T(gamma, L)`` (PAPER-NOTES 3) with
+        ``"closed-form"``: emulation bound ``T(gamma, L)`` (docs/certify.md, closed form) with
         ``gamma`` from a strict bounded-real LMI; ``"tight"``: timer-dependent
         ``P(eta)`` (see :mod:`hai_analysis.certify._tight`), bisected on tau;
         ``"lifted"``: a common quadratic Lyapunov function of the sampled state
         for every interval in ``(0, tau]`` on a refined grid with a sound Taylor
         bound (:mod:`hai_analysis.certify._lifted`), the tightest.
-        Default: :attr:`CertifySettings.linear_method` (``"tight"``), the one
-        default of the toolkit (the CLI uses it too).
+        Default: :attr:`CertifySettings.linear_method` (``"lifted"``), the one
+        default of the toolkit (the CLI's ``--method auto`` uses it too).
     tau : float, optional
         Certify this value instead of searching for the largest one.
     segments, timer :

@@ -6,7 +6,7 @@ columns, off-diagonal entries times ``sqrt 2``) and call Clarabel without cvxpy'
 took most of the time of a lifted solve (18 of 26 s on a 5-state corpus loop).
 
 A solve is only a candidate: callers recompute every margin in numpy.  The Clarabel status goes through
-:data:`CLARABEL_STATUS_TO_CVXPY` and then :data:`~hai_analysis.certify._status.CVXPY_STATUS_TABLE`, so
+:data:`CLARABEL_STATUS_TO_CVXPY` and then :data:`~hai_analysis.certify.core._status.CVXPY_STATUS_TABLE`, so
 statuses map exactly as for a cvxpy solve (inaccurate never certifies).
 """
 
@@ -19,7 +19,7 @@ import cvxpy.settings as cps
 import numpy as np
 import scipy.sparse as sp
 
-from ._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome, describe_settings, worth_retrying
+from .core._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome, describe_settings, worth_retrying
 
 __all__ = ["CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "SQRT2", "svec_index", "svec_pairs", "svec_rows",
            "solve_clarabel", "solve_once", "RETRY_SETTINGS"]
@@ -48,7 +48,7 @@ SQRT2 = float(np.sqrt(2.0))
 #: limit the equilibrated problem stalled just short of the 1e-8 tolerances, ``AlmostSolved``, while the
 #: unequilibrated one met them), then qdldl's factorisation instead of faer's.  Tolerances are never
 #: loosened: a retry is accepted only when it reports ``Solved``, and its point is rechecked by the caller.
-#: Which outcomes are retried: :func:`~hai_analysis.certify._status.worth_retrying`.
+#: Which outcomes are retried: :func:`~hai_analysis.certify.core._status.worth_retrying`.
 RETRY_SETTINGS: tuple[dict, ...] = ({}, {"equilibrate_enable": False},
                                     {"equilibrate_enable": False, "direct_solve_method": "qdldl"})
 

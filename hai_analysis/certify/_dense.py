@@ -46,7 +46,7 @@ import casadi as ca
 import numpy as np
 
 from .._errors import CertificateError
-from ._dense_structure import dense_structure
+from ._dense_structure import JUMP_CHECK_POINTS, JUMP_CHECK_SEED, block_indices, dense_structure
 from ._interval import deviation_norm_bound, jacobian_enclosure
 from ._interval_time import jacobian_enclosure_over_time
 from ._problem import BlockContext, BlockCoordinates, BlockData
@@ -56,22 +56,6 @@ __all__ = ["dense_blocks", "block_indices", "problem_blocks", "JUMP_EXACT_TOL", 
 
 #: A jump is linear (reset/keep) when it matches ``J q`` to this, relative to ``max(1, |q|)``.
 JUMP_EXACT_TOL = 1e-12
-#: Random points of the box at which the reset/keep structure of every jump is checked.
-JUMP_CHECK_POINTS = 64
-#: Seed of those points.
-JUMP_CHECK_SEED = 0
-
-
-def block_indices(oc) -> dict[str, tuple[int, ...]]:
-    """Indices into ``q`` of ``xi_p = [x_p, e_m, w_p]`` and ``xi_c = [x_c, e_u, w_c]``."""
-    s = oc.slices
-
-    def rng(*keys):
-        return tuple(i for k in keys for i in range(s[k].start, s[k].stop))
-
-    return {"plant": rng("x_p", "e_m", "w_p"), "commander": rng("x_c", "e_u", "w_c")}
-
-
 def _error_mask(oc, idx, key) -> np.ndarray:
     s = oc.slices[key]
     return np.array([s.start <= i < s.stop for i in idx])

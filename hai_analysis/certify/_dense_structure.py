@@ -16,7 +16,7 @@ each checked, each stated in the certificate's region record:
     ``w_k - S*_k = e_k + y_k(x) - S*_k`` holds after the first plant sample
     (its flow and its jumps keep it), so ``w_k`` is not a state of its own:
     it is substituted, and the jumps become reset/keep maps.  The jump
-    identity is checked at :data:`~._dense.JUMP_CHECK_POINTS` random points.
+    identity is checked at :data:`JUMP_CHECK_POINTS` random points.
 ``dropped`` (found)
     a component that no other kept component reads, in its flow or in any
     jump (structural dependence in CasADi, repeated until every kept
@@ -37,10 +37,24 @@ import numpy as np
 
 from .._errors import CertificateError, ParameterError
 
-__all__ = ["DenseStructure", "dense_structure", "COPY_TOL"]
+__all__ = ["DenseStructure", "dense_structure", "block_indices", "COPY_TOL", "JUMP_CHECK_POINTS", "JUMP_CHECK_SEED"]
 
 #: A held-copy identity holds when it matches to this, relative to ``max(1, |q|)``.
 COPY_TOL = 1e-12
+#: Random points of the box at which the reset/keep structure of every jump is checked.
+JUMP_CHECK_POINTS = 64
+#: Seed of those points.
+JUMP_CHECK_SEED = 0
+
+
+def block_indices(oc) -> dict[str, tuple[int, ...]]:
+    """Indices into ``q`` of ``xi_p = [x_p, e_m, w_p]`` and ``xi_c = [x_c, e_u, w_c]``."""
+    s = oc.slices
+
+    def rng(*keys):
+        return tuple(i for k in keys for i in range(s[k].start, s[k].stop))
+
+    return {"plant": rng("x_p", "e_m", "w_p"), "commander": rng("x_c", "e_u", "w_c")}
 
 
 @dataclass(frozen=True)
@@ -109,8 +123,6 @@ def _resolve(oc, names) -> tuple[int, ...]:
 
 def dense_structure(loop, oc, params, fixed_names) -> DenseStructure:
     """Find the kept block states of ``loop`` in the offsets ``oc`` (module docstring)."""
-    from ._dense import JUMP_CHECK_POINTS, JUMP_CHECK_SEED, block_indices
-
     idx = block_indices(oc)
     n_q = len(oc.names)
     t, q = ca.SX.sym("t"), ca.SX.sym("q", n_q)

@@ -17,23 +17,33 @@ imaginary axis.  The test is decided in two steps:
    and is itself a lower bound (the bisection's lower end jumps to it); no confirmed candidate means
    ``g`` is above the norm.
 
+The bisection's upper end is then **proved** an upper bound (or raised until it is) by
+:func:`~hai_analysis.certify._hinf_verify.verified_hinf_upper`: the bounded-real inequality at that
+``gamma``, checked on the exact rational matrices of the given floats.  That is what :func:`hinf_norm`
+returns, so it is an upper bound of the norm whatever the rounding of the bisection (which depends on
+the BLAS kernel for ill-conditioned loops); :func:`hinf_bound` returns the record of how it was proved.
+
 The lower end is always a realised value ``sigma_max(G(j w))`` and the upper bracket starts at
 ``HINF_BRACKET_FACTOR`` times a frequency-sweep estimate, so nothing can overflow.  A realised value above
 an upper end whose axis test found no crossing (a missed, ill-conditioned candidate: a 26-state loop of the
 completeness corpus) brackets again from that value, at most ``HINF_MAX_REOPENINGS`` times; a bracket that still
 fails after ``HINF_MAX_DOUBLINGS`` doublings, or a bisection that does not converge, raises
-:class:`~hai_analysis.certify._status.NumericalError`.
+:class:`~hai_analysis.certify.core._status.NumericalError`.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.linalg import eig, matrix_balance
 
 from .._errors import ParameterError
-from ._status import NumericalError
+from ._freqresp import sigma_max
+from ._hinf_verify import HinfBound, verified_hinf_upper
+from .core._status import NumericalError
 
-__all__ = ["hinf_norm", "normalised_realisation", "sigma_max", "balance_diagonal"]
+__all__ = ["hinf_norm", "hinf_bound", "normalised_realisation", "sigma_max", "balance_diagonal"]
 
 #: Osborne sweeps refining matrix_balance's powers of two (stop earlier when no factor moves by BALANCE_TOL).
 BALANCE_SWEEPS = 50
@@ -52,6 +62,10 @@ HINF_BRACKET_FACTOR = 2.0
 HINF_MAX_DOUBLINGS = 60
 #: A realised value above a crossing-free bracket (a missed candidate) re-brackets at most this many times.
 HINF_MAX_REOPENINGS = 5
+#: Relative allowance on sigma_max(D) when G = D is constant (B or C zero): far above an SVD's rounding.
+CONSTANT_GAIN_REL = 1e-12
+#: Where the proof ladder starts, relative to |B||C|/a, when every sampled sigma_max is zero.
+ZERO_GAIN_START = 1e-12
 #: Hard cap on bisection iterations (the interval halves at least every iteration: ~35 are needed).
 HINF_MAX_ITER = 200
 
@@ -111,18 +125,6 @@ def normalised_realisation(A, B, C):
     return t, a, b, c, Ab / a, Bb / b, Cb / c
 
 
-def sigma_max(A, B, C, D, w) -> np.ndarray:
-    """``sigma_max(C (j w I - A)^-1 B + D)`` for each frequency in ``w`` (batched solves)."""
-    w = np.atleast_1d(np.asarray(w, dtype=float))
-    n = A.shape[0]
-    M = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
-    G = C[None] @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (w.size,) + B.shape)) + D[None]
-    s = np.linalg.svd(G, compute_uv=False)[:, 0]
-    if not np.all(np.isfinite(s)):
-        raise NumericalError("hinf_norm: non-finite frequency response (sigma_max of C (jwI - A)^-1 B + D)")
-    return s
-
-
 class _Hamiltonian:
     """Normalised data and the crossing test of the bisection."""
 
@@ -159,11 +161,12 @@ class _Hamiltonian:
 
 
 def hinf_norm(A, B, C, D=None) -> float:
-    """H-infinity norm of ``(A, B, C, D)`` for Hurwitz ``A`` (scale-invariant bisection).
+    """Proved upper bound of the H-infinity norm of ``(A, B, C, D)`` for Hurwitz ``A``, tight to the bisection.
 
     Bisection on ``g``: ``g`` exceeds the norm iff the Hamiltonian ``H(g)`` has
     no eigenvalue on the imaginary axis (``g > sigma_max(D)``); see the module
-    docstring for the balancing, the normalisation and the axis test.
+    docstring for the balancing, the normalisation and the axis test.  The bisection's upper end is
+    then proved (the bounded-real inequality, checked exactly) or raised until it is: ``hinf_bound(...).upper``.
 
     Parameters
     ----------
@@ -175,15 +178,16 @@ def hinf_norm(A, B, C, D=None) -> float:
     Returns
     -------
     float
-        Upper end of the final bisection interval (relative width ``HINF_REL_TOL``); its lower end is a
-        realised ``sigma_max(G(j w))``.
+        ``gamma`` with ``||G||_inf < gamma`` proved; within ``HINF_REL_TOL`` of the bisection's realised lower
+        end on well-conditioned loops (the inflation a proof needed is ``hinf_bound(...).inflation``).
 
     Raises
     ------
     ParameterError
         ``A`` is not Hurwitz (the norm is infinite, or undefined for poles on the axis): stabilise first.
     NumericalError
-        A linear-algebra routine failed, a value is not finite, or the bracket / bisection did not close.
+        A linear-algebra routine failed, a value is not finite, the bracket / bisection did not close, or
+        no upper bound could be proved.
 
     Examples
     --------
@@ -194,6 +198,15 @@ def hinf_norm(A, B, C, D=None) -> float:
     >>> s = 1e8   # time scaling leaves the norm unchanged
     >>> round(hinf_norm(s * acl, s * bk, acl), 5)
     7.25616
+    """
+    return hinf_bound(A, B, C, D).upper
+
+
+def hinf_bound(A, B, C, D=None):
+    """The proved upper bound of :func:`hinf_norm` with its record (:class:`~._hinf_verify.HinfBound`).
+
+    ``upper`` is proved; ``lower`` (a floating-point ``sigma_max`` value) and ``bisection_upper`` are
+    informational; ``inflation`` says how far above the bisection the proof had to go.
     """
     A, B, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C))
     D = np.zeros((C.shape[0], B.shape[1])) if D is None else np.atleast_2d(np.asarray(D, dtype=float))
@@ -215,7 +228,7 @@ def _upper_bracket(ham: _Hamiltonian, lo: float, hi: float) -> tuple[float, floa
                          f"sweep estimate (normalised gamma {hi:.3e})")
 
 
-def _hinf(A, B, C, D) -> float:
+def _hinf(A, B, C, D) -> HinfBound:
     t, a, b, c, An, Bn, Cn = normalised_realisation(A, B, C)
     if not np.all(np.isfinite(D)):
         raise NumericalError("hinf_norm: non-finite feedthrough D")
@@ -226,7 +239,12 @@ def _hinf(A, B, C, D) -> float:
         raise ParameterError("hinf_norm needs a Hurwitz A (the norm is infinite otherwise); stabilise the loop first")
     sig_d = float(np.linalg.norm(Dn, 2)) if Dn.size else 0.0
     if An.shape[0] == 0 or not np.any(Bn) or not np.any(Cn):
-        return sig_d * scale
+        # G = D, a constant: sigma_max(D) from a backward-stable SVD, plus an allowance for its rounding
+        sig = float(np.linalg.norm(D, 2)) if D.size else 0.0
+        value = sig * (1.0 + CONSTANT_GAIN_REL)
+        return HinfBound(value, sig, sig, CONSTANT_GAIN_REL if sig else 0.0, (math.inf, math.inf), 0,
+                         "G = D is constant: sigma_max(D) (SVD) with a relative allowance of "
+                         f"{CONSTANT_GAIN_REL:g} for its rounding")
     # lower bound: a log-spaced sweep over the range of the poles' moduli, plus 0 and the poles themselves
     mod = np.abs(ev)
     grid = np.logspace(np.log10(mod.min()) - 2.0, np.log10(mod.max()) + 1.0, HINF_SWEEP_POINTS)
@@ -234,7 +252,8 @@ def _hinf(A, B, C, D) -> float:
     ham = _Hamiltonian(An, Bn, Cn, Dn)
     lo = max(sig_d, float(np.max(sigma_max(An, Bn, Cn, Dn, freqs))))
     if lo == 0.0:
-        return 0.0
+        # every sampled sigma_max is zero: start the proof ladder from a tiny fraction of |B||C|/a
+        return verified_hinf_upper(A, B, C, D, scale * ZERO_GAIN_START, 0.0, t)
     lo, hi = _upper_bracket(ham, lo, HINF_BRACKET_FACTOR * lo)
     reopened = 0
     for _ in range(HINF_MAX_ITER):
@@ -259,4 +278,4 @@ def _hinf(A, B, C, D) -> float:
     out = hi * scale
     if not np.isfinite(out):
         raise NumericalError("hinf_norm: the result is not finite")
-    return float(out)
+    return verified_hinf_upper(A, B, C, D, float(out), float(lo * scale), t)

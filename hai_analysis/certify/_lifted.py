@@ -50,10 +50,11 @@ import numpy as np
 from scipy.linalg import expm
 
 from ._lifted_coords import LIFTED_MAX_SIMILARITY_COND, balanced_data, lifted_coordinates, lifted_similarity
-from ._status import Margin, margin_of
+from .core import MatrixClaim, float_margins
+from .core._status import Margin
 
 __all__ = ["lifted_coordinates", "lifted_similarity", "cover", "Cell", "cell_local", "cell_c2", "lifted_cells",
-           "affine_ends", "cell_ends", "lifted_lmis", "lifted_margins", "balanced_data",
+           "affine_ends", "cell_ends", "lifted_lmis", "lifted_claims", "lifted_margins", "balanced_data",
            "LIFTED_MAX_SIMILARITY_COND"]
 
 #: The search asks every LMI to hold with margin ``mu p`` (relative to ``P <= p I``), ``mu`` this fraction of
@@ -164,16 +165,23 @@ def lifted_lmis(cells, P, p_bar, eps: float, mu: float = LIFTED_MARGIN_REL):
     return out
 
 
-def lifted_margins(loop, P, p_bar, coords, edges, eps) -> tuple[Margin, ...]:
-    """Every asserted inequality recomputed from the loop (eigenvalues, :func:`margin_of`).
+def lifted_claims(loop, P, p_bar, coords, edges, eps) -> list[MatrixClaim]:
+    """Every inequality of a lifted certificate, stated once: ``P > 0``, ``p_bar I - P > 0`` and each cell LMI.
 
-    ``p_bar`` is the bound the certificate claims (``P < p_bar I``, strictly); the cell LMIs are
-    rechecked with it and without the solver's margin ``mu``.  ``coords`` are the
+    ``p_bar`` is the bound the certificate claims (``P < p_bar I``, strictly); the cell LMIs are stated with it
+    and without the solver's margin ``mu`` (left as room for the rounding of ``expm``).  ``coords`` are the
     :class:`~._lifted_coords.LiftedCoordinates` (``edges`` on ``s = sqrt(h / unit)``), ``eps`` per second.
+    The cell matrices are computed in floats from the loop (matrix exponentials); the claims are about those
+    matrices.
     """
     A, Acl, coords = balanced_data(loop, coords)
     P = np.asarray(P, float)
-    out = [margin_of("P > 0", P), margin_of("p_bar I - P > 0", p_bar * np.eye(P.shape[0]) - P)]
-    for name, M in lifted_lmis(lifted_cells(A, Acl, edges), P, p_bar, eps * coords.unit, mu=0.0):
-        out.append(margin_of(name, M))
-    return tuple(out)
+    out = [MatrixClaim("P > 0", P), MatrixClaim("p_bar I - P > 0", p_bar * np.eye(P.shape[0]) - P)]
+    out += [MatrixClaim(name, M) for name, M in lifted_lmis(lifted_cells(A, Acl, edges), P, p_bar,
+                                                            eps * coords.unit, mu=0.0)]
+    return out
+
+
+def lifted_margins(loop, P, p_bar, coords, edges, eps) -> tuple[Margin, ...]:
+    """Recompute, with numpy, the margin of every claim of :func:`lifted_claims`."""
+    return float_margins(lifted_claims(loop, P, p_bar, coords, edges, eps))

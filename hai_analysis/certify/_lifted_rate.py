@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._lifted_search import LiftedSolution, lifted_feasible
-from ._status import CertificateStatus
+from .core._status import CertificateStatus
 
 __all__ = ["LIFTED_RATE_STEPS", "lifted_max_rate", "rate_bound"]
 

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._clarabel import RETRY_SETTINGS, solve_clarabel, svec_pairs
-from ._status import SolveOutcome
+from .core._status import SolveOutcome
 
 __all__ = ["LiftedSDP", "PointSDP"]
 

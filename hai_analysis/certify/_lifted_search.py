@@ -44,7 +44,7 @@ from ._lifted_coords import LiftedCoordinates, balanced_data, lifted_coordinates
 from ._clarabel import RETRY_SETTINGS
 from ._lifted_cover import cover_interval
 from ._lifted_sdp import LiftedSDP, PointSDP
-from ._status import CertificateStatus
+from .core._status import CertificateStatus
 
 __all__ = ["LiftedSolution", "lifted_feasible", "lifted_tau", "cell_ratios"]
 

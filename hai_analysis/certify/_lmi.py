@@ -23,9 +23,10 @@ import numpy as np
 from scipy.linalg import matrix_balance, solve_continuous_are
 
 from ._hinf import normalised_realisation
-from ._status import CertificateStatus, Margin, SolveOutcome, margin_of, solve_problem
+from .core import FLOAT, SDP, Algebra, MatrixClaim, float_margins, sdp_constraints
+from .core._status import CertificateStatus, Margin, SolveOutcome, solve_problem
 
-__all__ = ["brl_matrix", "bounded_real_gamma", "certify_brl", "riccati_brl", "BRLResult", "balancing"]
+__all__ = ["brl_matrix", "closed_form_claims", "brl_claims", "l_bound_claim", "bounded_real_gamma", "certify_brl", "riccati_brl", "BRLResult", "balancing"]
 
 #: Bound on lambda_max(P) (balanced, normalised coordinates) keeping the strict-feasibility SDP bounded.
 P_MAX = 1e6
@@ -39,16 +40,39 @@ def balancing(A: np.ndarray) -> np.ndarray:
     return np.diag(scale)
 
 
-def brl_matrix(A, B, C, P, gamma) -> np.ndarray:
-    """``[[A'P + PA + C'C, PB], [B'P, -gamma^2 I]]`` (numpy), claimed negative definite."""
-    top = np.hstack([A.T @ P + P @ A + C.T @ C, P @ B])
-    bot = np.hstack([B.T @ P, -gamma**2 * np.eye(B.shape[1])])
-    return np.vstack([top, bot])
+def brl_matrix(A, B, C, P, gamma, alg: Algebra = FLOAT, gamma_sq=None):
+    """``[[A'P + PA + C'C, PB], [B'P, -gamma^2 I]]`` (in ``alg``), claimed negative definite.
+
+    ``gamma_sq`` replaces ``gamma^2`` (a decision variable of the search for the smallest ``gamma``).
+    """
+    A, B, C, P = (alg.mat(M) for M in (A, B, C, P))
+    g2 = alg.num(gamma) * alg.num(gamma) if gamma_sq is None else alg.num(gamma_sq)
+    return alg.block([[A.T @ P + P @ A + C.T @ C, P @ B], [B.T @ P, -(g2 * alg.eye(B.shape[1]))]])
 
 
-def _brl_expr(A, B, C, P, g2):
-    m = B.shape[1]
-    return cp.bmat([[A.T @ P + P @ A + C.T @ C, P @ B], [B.T @ P, -g2 * np.eye(m)]])
+def closed_form_claims(A, B, C, G, P, gamma, L, alg: Algebra = FLOAT) -> list[MatrixClaim]:
+    """Every inequality of a closed-form certificate, stated once (in ``alg``).
+
+    ``P > 0`` and the strict bounded-real inequality at ``gamma`` (so ``||G||_inf < gamma`` and the
+    dissipation inequality of the emulation bound holds), and :func:`l_bound_claim`.
+    """
+    return [*brl_claims(A, B, C, P, gamma, alg), l_bound_claim(G, L, alg)]
+
+
+def brl_claims(A, B, C, P, gamma, alg: Algebra = FLOAT, margin=None, gamma_sq=None) -> list[MatrixClaim]:
+    """``P > 0`` and ``-BRL(P, gamma) > 0`` (in ``alg``); ``margin`` is the search's strictness term ``t`` (both
+    claims ask ``>= t I`` there), ``gamma_sq`` a variable in place of ``gamma^2``."""
+    P = alg.mat(P)
+    n, m = A.shape[0], B.shape[1]
+    strict = (None, None) if margin is None else (margin * np.eye(n), margin * np.eye(n + m))
+    return [MatrixClaim("P > 0", P, strict[0]),
+            MatrixClaim("-BRL(P, gamma) > 0", -brl_matrix(A, B, C, P, gamma, alg, gamma_sq), strict[1])]
+
+
+def l_bound_claim(G, L, alg: Algebra = FLOAT) -> MatrixClaim:
+    """``L^2 I - G'G > 0`` with ``G = C B K``: ``L > ||C B K||``, the growth rate of ``|e|`` (in ``alg``)."""
+    G, Lq = alg.mat(G), alg.num(L)
+    return MatrixClaim("L^2 I - (CBK)'(CBK) > 0", Lq * Lq * alg.eye(G.shape[1]) - G.T @ G)
 
 
 def bounded_real_gamma(A, B, C) -> tuple[float | None, SolveOutcome]:
@@ -71,8 +95,7 @@ def bounded_real_gamma(A, B, C) -> tuple[float | None, SolveOutcome]:
     n = A.shape[0]
     P = cp.Variable((n, n), symmetric=True)
     g2 = cp.Variable(nonneg=True)
-    M = _brl_expr(An, Bn, Cn, P, g2)
-    prob = cp.Problem(cp.Minimize(g2), [P >> 0, 0.5 * (M + M.T) << 0])
+    prob = cp.Problem(cp.Minimize(g2), sdp_constraints(brl_claims(An, Bn, Cn, P, None, SDP, gamma_sq=g2)))
     out = solve_problem(prob, "bounded-real LMI (gamma minimisation)")
     if out.status is not CertificateStatus.CERTIFIED:
         return None, out
@@ -101,12 +124,11 @@ def certify_brl(A, B, C, gamma: float) -> BRLResult:
     A, B, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C))
     tvec, a, b, c, An, Bn, Cn = normalised_realisation(A, B, C)
     gn = float(gamma) * a / (b * c)
-    n, m = A.shape[0], B.shape[1]
+    n = A.shape[0]
     P = cp.Variable((n, n), symmetric=True)
     t = cp.Variable()
-    M = _brl_expr(An, Bn, Cn, P, gn**2)
-    prob = cp.Problem(cp.Maximize(t), [P >> t * np.eye(n), P << P_MAX * np.eye(n),
-                                       0.5 * (M + M.T) << -t * np.eye(n + m), t <= 1.0])
+    prob = cp.Problem(cp.Maximize(t), [*sdp_constraints(brl_claims(An, Bn, Cn, P, gn, SDP, margin=t)),
+                                       P << P_MAX * np.eye(n), t <= 1.0])
     out = solve_problem(prob, "bounded-real LMI")
     if out.status is not CertificateStatus.CERTIFIED:
         return BRLResult(out.status, out.reason, None, (), out.solve_time)
@@ -122,7 +144,7 @@ def _brl_result(A, B, C, gamma, Porig, block: str, solve_time: float, ok_reason:
     if not np.all(np.isfinite(Porig)):
         return BRLResult(CertificateStatus.NUMERICAL_ERROR, f"{block}: P mapped back to the loop's coordinates "
                          "is not finite", None, (), solve_time)
-    margins = (margin_of("P > 0", Porig), margin_of("-BRL(P, gamma) > 0", -brl_matrix(A, B, C, Porig, gamma)))
+    margins = float_margins(brl_claims(A, B, C, Porig, gamma))
     bad = [mg for mg in margins if not mg.ok]
     if bad:
         mg = bad[0]

@@ -11,15 +11,17 @@ import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
 from .._input import is_number, load_data
+from .core import FLOAT, Algebra
 
 __all__ = ["LinearLoop", "MAX_FILE_DIM"]
 
 _FILE_KEYS = {"A", "B", "K", "C", "name"}
 #: Largest dimension (rows or columns) of any matrix in a loop file, so at most this many states, inputs
-#: and outputs.  Measured on random stable loops with state feedback (2 cores): the default tight method
-#: takes 7 s at 5 states, 38 s at 10, 200 s and 1.5 GB at 15, more than 10 minutes and 4 GB at 20, and
-#: runs out of 24 GB at 50 (the closed form: 5 s at 20 states, 37 s at 50).
-MAX_FILE_DIM = 15
+#: and outputs: a bound on what reading a file may cost, checked before the matrices are built.  What a
+#: certification may cost is decided from the loop's size before any solve, by the estimate of
+#: :mod:`~hai_analysis.certify._resources` against ``--max-memory`` (a 60-state loop is certified by the lifted
+#: method from the CLI; a 200-state loop is read, and refused by the estimate on a machine without the memory).
+MAX_FILE_DIM = 200
 #: What a loop file is, as named in the messages of :meth:`LinearLoop.from_file`.
 LOOP_FILE = "a loop file (JSON or TOML with matrices A, B, K and optional C, name)"
 
@@ -194,10 +196,20 @@ class LinearLoop:
         """``A + B K C`` (the loop without sampling)."""
         return self.A + self.B @ self.K @ self.C
 
-    def flow_matrix(self) -> np.ndarray:
-        """``F`` with ``d/dt [x; e] = F [x; e]`` between samples."""
-        acl, bk = self.closed_loop_matrix, self.B @ self.K
-        return np.block([[acl, bk], [-self.C @ acl, -self.C @ bk]])
+    def flow_matrix(self, alg: Algebra = FLOAT):
+        """``F`` with ``d/dt [x; e] = F [x; e]`` between samples (in ``alg``: exact from the stored A, B, K, C)."""
+        acl, bk, cacl, cbk = self.emulation_matrices(alg)
+        return alg.block([[acl, bk], [-cacl, -cbk]])
+
+    def emulation_matrices(self, alg: Algebra = FLOAT):
+        """``(A + BKC, BK, C (A + BKC), C B K)`` in the algebra ``alg`` (floats, or exactly from the stored data)."""
+        if alg is FLOAT:
+            acl, bk = self.closed_loop_matrix, self.B @ self.K
+            return acl, bk, self.C @ acl, self.C @ bk
+        A, B, K, C = (alg.mat(M) for M in (self.A, self.B, self.K, self.C))
+        bk = B @ K
+        acl = A + bk @ C
+        return acl, bk, C @ acl, C @ bk
 
     def jump_matrix(self) -> np.ndarray:
         """``J`` with ``[x; e]+ = J [x; e]`` at a sample (``e+ = 0``)."""

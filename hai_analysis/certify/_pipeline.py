@@ -33,9 +33,10 @@ from .._errors import CertificateError, ModelDefinitionError, ParameterError
 from ._dense import block_indices, dense_blocks
 from ._linear_extract import linear_loop_of
 from ._problem import BlockContext, CertificationProblem, CertifySettings, equilibrium_of
+from ._search import geometric_bisection
 from ._sg_certificate import SmallGainCertificate
-from ._status import solver_record
-from ._status import CertificateStatus
+from .core._status import solver_record
+from .core._status import CertificateStatus
 from ._two_block import best_block, small_gain, trigger_form
 
 __all__ = ["certify", "equilibrium_of", "sublevel", "region_level", "decay_rate", "prepare_blocks"]
@@ -111,7 +112,7 @@ def certify(loop, problem: CertificationProblem | None = None, settings: Certify
     progress : callable, optional
         ``progress(advance=1, *, expect=0)``, told one step per small-gain
         solve of the tau bisection (or of the requested taus) and per point
-        of the front; one step for a one-sampler loop
+        of the front (each point's ``tau_c`` by its own bisection); one step for a one-sampler loop
         (:class:`hai_analysis._progress.Progress`).  Default: silent.
 
     Returns
@@ -144,7 +145,7 @@ def certify(loop, problem: CertificationProblem | None = None, settings: Certify
         raise ParameterError(f"give a tau for every sampler ({', '.join(loop.samplers.names)}) or none")
     if progress is not None:
         two = len(loop.samplers) > 1
-        progress(0, expect=(1 if taus_req or not two else 1 + settings.tau_steps)
+        progress(0, expect=(1 if taus_req or not two else 2 + settings.tau_steps)
                  + (len(settings.front_grid) if two and settings.front else 0))
     t0 = time.perf_counter()
     prep = prepare_blocks(loop, problem, settings, t0)
@@ -252,35 +253,35 @@ def _two_samplers(loop, data, problem, settings, base, taus_req, t0, oc, p, prog
 
     def pair(tp, tc):
         sp, sc = solve(plant, tp), solve(cmd, tc)
-        sg = small_gain(sp, sc)
-        step()
-        return sp, sc, sg
+        return sp, sc, small_gain(sp, sc)
 
+    def counted(tp, tc):
+        step()
+        return pair(tp, tc)
+
+    def holds(candidate) -> bool:
+        return candidate[2].status is CertificateStatus.CERTIFIED
+
+    search = {"tau_hi": float(settings.tau_hi), "tau_at_ceiling": False, "front_at_ceiling": []}
     if taus_req:
         tps, tcs = float(taus_req["plant"]), float(taus_req["commander"])
-        sp, sc, sg = pair(tps, tcs)
+        sp, sc, sg = counted(tps, tcs)
     else:
-        lo, hi, best = 0.0, settings.tau_lo, None
-        sp, sc, sg = pair(hi, hi)
-        if sg.status is CertificateStatus.CERTIFIED:
-            best, lo, hi = (sp, sc, sg), settings.tau_lo, settings.tau_hi
-            for _ in range(settings.tau_steps):
-                mid = np.sqrt(lo * hi)
-                cand = pair(mid, mid)
-                if cand[2].status is CertificateStatus.CERTIFIED:
-                    best, lo = cand, mid
-                else:
-                    hi = mid
-        if best is not None:
-            sp, sc, sg = best
-        tps = tcs = float(lo) if best is not None else None
+        found = geometric_bisection(lambda t: counted(t, t), settings.tau_lo, settings.tau_hi, settings.tau_steps,
+                                    holds)
+        sp, sc, sg = found.solution
+        tps = tcs = found.value
+        search["tau_at_ceiling"] = found.at_ceiling
     front = []
     if settings.front and sg.status is CertificateStatus.CERTIFIED:
-        for tp in settings.front_grid:
-            ok = [tc for tc in settings.front_grid
-                  if small_gain(solve(plant, tp), solve(cmd, tc)).status is CertificateStatus.CERTIFIED]
-            if ok:
-                front.append([tp, max(ok)])
+        for tp in settings.front_grid:                  # tau_c of each point by its own bisection
+            if tp <= settings.tau_hi:
+                point = geometric_bisection(lambda tc, tp=tp: pair(tp, tc), settings.tau_lo, settings.tau_hi,
+                                            settings.tau_steps, holds)
+                if point.value is not None:
+                    front.append([float(tp), point.value])
+                    if point.at_ceiling:
+                        search["front_at_ceiling"].append(float(tp))
             step()
     timings = {"total_s": time.perf_counter() - t0, "solves": len(cache)}
     region = dict(data.region)
@@ -321,4 +322,5 @@ def _two_samplers(loop, data, problem, settings, base, taus_req, t0, oc, p, prog
                                 taus={"plant": tps, "commander": tcs}, blocks=blocks, reduction=data.reduction,
                                 small_gain={"c_p": sg.c_p, "c_c": sg.c_c, "rho": sg.rho, "product": sg.product,
                                             "kappa": kappa},
-                                front=front, margins=sp.margins + sc.margins + sg.margins, timings=timings, **base)
+                                front=front, margins=sp.margins + sc.margins + sg.margins, timings=timings,
+                                search=search, **base)

@@ -51,8 +51,9 @@ class CertifySettings:
         Also compute the ``(tau_p, tau_c)`` trade-off front on :attr:`front_grid`.
     front_grid : tuple of float
         tau values of the front (s).
-    linear_method : {"tight", "closed-form", "lifted"}
-        Method for one-sampler linear loops (the single default of the toolkit).
+    linear_method : {"lifted", "tight", "closed-form"}
+        Method for one-sampler linear loops (the single default of the toolkit: ``"lifted"``, the tightest,
+        0.999 of the exact periodic limit on every stable loop of the completeness corpus).
     check_times : tuple of float
         Instants at which invariance of the set and time-invariance of the
         linearisation are checked.
@@ -69,7 +70,7 @@ class CertifySettings:
     tau_steps: int = 8
     front: bool = True
     front_grid: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
-    linear_method: str = "tight"
+    linear_method: str = "lifted"
     check_times: tuple[float, ...] = (0.0, 3.7, 11.3, 29.9)
     defect_tol: float = 1e-9
     falsification_samples: int = 400

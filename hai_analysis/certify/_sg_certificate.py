@@ -23,7 +23,7 @@ import numpy as np
 
 from .._errors import CertificateError
 from ._json_file import check_keys, load_json, save_json
-from ._status import CertificateStatus, Margin
+from .core._status import CertificateStatus, Margin
 
 __all__ = ["SmallGainCertificate", "SG_FORMAT_VERSION", "SG_KIND", "SG_REQUIRED_KEYS"]
 
@@ -32,6 +32,8 @@ SG_KIND = "two-block-small-gain"
 SG_REQUIRED_KEYS = ("format_version", "kind", "status", "reason", "model", "fingerprint", "operating_point", "mode",
                     "region", "taus", "blocks", "reduction", "small_gain", "front", "extras", "witness", "margins",
                     "settings", "solver", "timings")
+#: Keys a two-sampler file may have beyond its required ones (written only when not empty).
+OPTIONAL_KEYS = ("search", "methods_tried")
 
 
 def _plain(v):
@@ -97,7 +99,7 @@ def read_head(data, kind: str, required, version: str) -> tuple[CertificateStatu
     """
     if not isinstance(data, dict) or data.get("kind") != kind:
         raise CertificateError(f"kind {data.get('kind') if isinstance(data, dict) else None!r} is not {kind!r}")
-    check_keys(data, required, version)
+    check_keys(data, required, version, optional=OPTIONAL_KEYS)
     try:
         status = CertificateStatus(data["status"])
         margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
@@ -108,8 +110,76 @@ def read_head(data, kind: str, required, version: str) -> tuple[CertificateStatu
     return status, margins
 
 
+def read_search(data: dict) -> dict:
+    """The optional ``search`` record of a two-sampler file (``{}`` for files written before it existed).
+
+    ``{"tau_hi", "tau_at_ceiling", "front_at_ceiling"}``: the end of the search bracket, whether the common
+    ``tau*`` is that end (a lower bound: larger taus were not tried), and the ``tau_p`` of the front points
+    whose ``tau_c`` is that end.
+
+    Raises
+    ------
+    CertificateError
+        For a record of another shape.
+    """
+    rec = data.get("search", {})
+    ok = isinstance(rec, dict) and (not rec or (
+        set(rec) == {"tau_hi", "tau_at_ceiling", "front_at_ceiling"} and _number(rec["tau_hi"])
+        and isinstance(rec["tau_at_ceiling"], bool) and isinstance(rec["front_at_ceiling"], list)
+        and all(_number(v) for v in rec["front_at_ceiling"])))
+    if not ok:
+        raise CertificateError("'search' must be an object {tau_hi: number, tau_at_ceiling: true/false, "
+                               "front_at_ceiling: [tau_p, ...]}; re-create the certificate")
+    return dict(rec)
+
+
+#: Keys of one entry of a certificate's ``methods_tried`` (``--method auto``).
+METHOD_TRIED_KEYS = ("method", "status", "taus", "reason", "seconds")
+
+
+def read_methods_tried(data: dict) -> list:
+    """The optional ``methods_tried`` list of a two-sampler file (``[]`` when absent): one entry per method
+    ``--method auto`` tried or left out, ``{method, status, taus, reason, seconds}``.
+
+    Raises
+    ------
+    CertificateError
+        For a list of another shape.
+    """
+    rows = data.get("methods_tried", [])
+    ok = isinstance(rows, list) and all(
+        isinstance(r, dict) and set(r) == set(METHOD_TRIED_KEYS) and isinstance(r["method"], str)
+        and isinstance(r["status"], str) and isinstance(r["reason"], str)
+        and (r["taus"] is None or (isinstance(r["taus"], dict) and all(_number(v) for v in r["taus"].values())))
+        and (r["seconds"] is None or _number(r["seconds"])) for r in rows)
+    if not ok:
+        raise CertificateError("'methods_tried' must be a list of objects {method, status, taus, reason, seconds}; "
+                               "re-create the certificate")
+    return list(rows)
+
+
 class TwoSamplerFile:
-    """What every two-sampler certificate file offers: status, the taus by sampler, save and load."""
+    """What every two-sampler certificate file offers: status, the taus by sampler, save and load, and the
+    text of its bounds with the ones that reached the search ceiling marked ``>=``."""
+
+    def tau_text(self, value: float) -> str:
+        """The relation and value: ``= 1.018``, or ``>= 8`` when the common tau reached the search ceiling."""
+        return f"{'>=' if self.search.get('tau_at_ceiling') else '='} {value:.4g}"
+
+    def methods_text(self) -> str:
+        """``methods tried: small-gain not_certified (...); two-timer certified`` (empty without ``--method auto``)."""
+        if not self.methods_tried:
+            return ""
+        parts = [f"{r['method']} {r['status']}" + (f" ({r['reason']})" if r["reason"] and r["reason"] != self.reason
+                                                   else " (the reason above)" if r["reason"] else "")
+                 for r in self.methods_tried]
+        return "\n  methods tried: " + "; ".join(parts)
+
+    def front_text(self) -> str:
+        """The front as ``(0.1, >= 8), (0.5, 2.31), ...``: ``>=`` where ``tau_c`` is the search ceiling."""
+        top = {round(float(v), 12) for v in self.search.get("front_at_ceiling", [])}
+        return ", ".join(f"({tp:g}, {'>= ' if round(float(tp), 12) in top else ''}{tc:.4g})"
+                         for tp, tc in self.front) or "none"
 
     @property
     def certified(self) -> bool:
@@ -176,6 +246,12 @@ class SmallGainCertificate(TwoSamplerFile):
         Where a negative outcome's condition fails.
     margins : tuple of Margin
     settings, solver, timings : dict
+    search : dict
+        ``{"tau_hi", "tau_at_ceiling", "front_at_ceiling"}``: which bounds reached the end of the search
+        bracket (lower bounds, printed ``>=``); empty in files written before it existed.
+    methods_tried : list
+        With ``--method auto`` (:func:`~hai_analysis.certify.certify_auto`): each method tried or left out and its
+        outcome; empty otherwise.
     """
 
     status: CertificateStatus
@@ -196,13 +272,16 @@ class SmallGainCertificate(TwoSamplerFile):
     settings: dict = field(default_factory=dict)
     solver: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
+    search: dict = field(default_factory=dict)
+    methods_tried: list = field(default_factory=list)
     format_version: str = SG_FORMAT_VERSION
     kind: str = SG_KIND
 
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (arrays as nested lists)."""
-        d = {k: _plain(v) for k, v in asdict(self).items() if k not in ("status", "margins")}
+        d = {k: _plain(v) for k, v in asdict(self).items() if k not in ("status", "margins")
+             and not (k in OPTIONAL_KEYS and not v)}       # written only when set: older files round-trip exactly
         d["status"] = self.status.value
         d["margins"] = [m.to_dict() for m in self.margins]
         return d
@@ -214,16 +293,17 @@ class SmallGainCertificate(TwoSamplerFile):
         if status is CertificateStatus.CERTIFIED:
             _check_certified_structure(data)
         kw = {k: data[k] for k in SG_REQUIRED_KEYS if k not in ("status", "margins")}
-        return cls(status=status, margins=margins, **kw)
+        return cls(status=status, margins=margins, search=read_search(data), methods_tried=read_methods_tried(data),
+                   **kw)
 
 
     def summary(self) -> str:
         """Short human-readable statement of the claim (or of why there is none)."""
         head = f"{self.model.get('name')}: {self.status.value} relative to {self.operating_point.get('label')}"
         if not self.certified:
-            return f"{head}\n  reason: {self.reason}"
+            return f"{head}\n  reason: {self.reason}{self.methods_text()}"
         reg = self.region
-        text = (f"{head}\n  tau_p* = {self.tau_p_star:.4g} s, tau_c* = {self.tau_c_star:.4g} s "
+        text = (f"{head}\n  tau_p* {self.tau_text(self.tau_p_star)} s, tau_c* {self.tau_text(self.tau_c_star)} s "
                 f"(mode {self.mode}, reduction {self.reduction}); small gain c_p c_c = "
                 f"{self.small_gain['product']:.4g} < 1; U decays at least at {self.small_gain['kappa']:.3g}/s\n"
                 f"  region: {reg['norm']} norm of {len(reg['components'])} offset components <= {reg['radius']:g}; "
@@ -231,4 +311,4 @@ class SmallGainCertificate(TwoSamplerFile):
         rb = self.extras.get("residual_bound", {}).get("bound") if isinstance(self.extras, dict) else None
         if rb is not None:
             text += f"\n  ultimate tracking-residual bound {rb:.4g} km"
-        return text
+        return text + self.methods_text()

@@ -1,4 +1,4 @@
-"""Small-gain helpers for two blocks with linear gains (PAPER-NOTES 2.3)."""
+"""Small-gain helpers for two blocks with linear gains (docs/certify.md)."""
 
 from __future__ import annotations
 

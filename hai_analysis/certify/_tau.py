@@ -1,4 +1,4 @@
-"""Emulation bound on the maximum allowable sampling interval (PAPER-NOTES section 3).
+"""Emulation bound on the maximum allowable sampling interval (docs/certify.md, closed form).
 
 For ``<dW/de, g> <= L W + H`` and ``<dV/dx, f> <= -alpha - H^2 + gamma^2 W^2``,
 ``U = V + gamma phi(eta) W^2`` decreases while ``phi`` runs from ``1/lambda``
@@ -34,7 +34,7 @@ def _check(gamma: float, L: float, lam: float) -> None:
 
 
 def closed_form_tau(gamma: float, L: float, lam: float = 0.0) -> float:
-    """Closed-form bound ``T(gamma, L, lambda)`` of PAPER-NOTES section 3.
+    """Closed-form bound ``T(gamma, L, lambda)`` of docs/certify.md, closed form.
 
     Parameters
     ----------

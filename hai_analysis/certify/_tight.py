@@ -24,7 +24,7 @@ inter-sample intervals in ``(0, tau]`` (and ``t_k -> inf``) is GES.  Periodic
 sampling with any period ``<= tau`` is such a sequence, so the certified
 ``tau`` can never exceed :func:`exact_periodic_limit` (a built-in sanity check).
 
-The trigger this implies beyond ``tau`` (time regularisation, PAPER-NOTES 2.1):
+The trigger this implies beyond ``tau`` (time regularisation, docs/model.md, flow and jump sets):
 while ``eta >= tau`` freeze ``P = P(tau)`` and sample when
 ``xi'(F'P(tau) + P(tau)F + sigma P(tau)) xi >= 0`` for a chosen ``sigma > 0``,
 i.e. ``D = {eta >= tau} ∩ {decrease of xi'P(tau)xi no longer guaranteed}``;
@@ -45,10 +45,11 @@ import numpy as np
 from .._errors import ParameterError
 from ._hinf import balance_diagonal
 from ._loop import LinearLoop
-from ._status import CertificateStatus, Margin, NumericalError, SolveOutcome, margin_of
+from .core import FLOAT, Algebra, MatrixClaim, float_margins
+from .core._status import CertificateStatus, Margin, NumericalError, SolveOutcome
 from ._tight_sdp import TightSDP, cascade_basis
 
-__all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "TIMERS", "reduced_rows",
+__all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "tight_claims", "TIMERS", "reduced_rows",
            "default_segments", "resolve_segments", "check_tight_size"]
 
 #: Grid segments of P(eta) on [0, tau].
@@ -92,26 +93,30 @@ class TightSolution:
     solve_time: float
 
 
-def tight_margins(loop: LinearLoop, P, tau: float, timer: str = "elapsed") -> tuple[Margin, ...]:
-    """Recompute every asserted matrix inequality of the tight method with numpy.
+def tight_claims(loop: LinearLoop, P, h, timer: str = "elapsed", alg: Algebra = FLOAT) -> list[MatrixClaim]:
+    """Every inequality of a tight certificate (module docstring), stated once, in the algebra ``alg``.
 
-    Each margin is ``lambda_min`` of the matrix claimed positive definite:
-    ``P_k``; ``-(dP/deta +- ... )`` at both ends of each segment (written
-    ``-Q`` so all claims read ``> 0``); and the jump matrices.
+    ``P_k > 0``; ``-(+-dP/deta + F'P + PF)`` at both ends of each segment (written so that every claim reads
+    ``> 0``); the jump matrices.  ``h = tau / N``; ``F``, ``J`` are the loop's (exact in :data:`EXACT`).
     """
-    F, J = loop.flow_matrix(), loop.jump_matrix()
+    F, J = loop.flow_matrix(alg), alg.mat(loop.jump_matrix())
     N = len(P) - 1
-    h = tau / N
-    sign = 1.0 if timer == "elapsed" else -1.0
-    out = [margin_of(f"P({k}) > 0", P[k]) for k in range(N + 1)]
+    out = [MatrixClaim(f"P({k}) > 0", P[k]) for k in range(N + 1)]
     for k in range(N):
         dP = (P[k + 1] - P[k]) / h
+        if timer != "elapsed":
+            dP = -dP
         for end, Q in (("start", P[k]), ("end", P[k + 1])):
-            out.append(margin_of(f"flow segment {k} {end}", -(sign * dP + F.T @ Q + Q @ F)))
+            out.append(MatrixClaim(f"flow segment {k} {end}", -(dP + F.T @ Q + Q @ F)))
     for k in range(1, N + 1):
         jm = P[k] - J.T @ P[0] @ J if timer == "elapsed" else P[0] - J.T @ P[k] @ J
-        out.append(margin_of(f"jump at eta_{k}", jm))
-    return tuple(out)
+        out.append(MatrixClaim(f"jump at eta_{k}", jm))
+    return out
+
+
+def tight_margins(loop: LinearLoop, P, tau: float, timer: str = "elapsed") -> tuple[Margin, ...]:
+    """Recompute, with numpy, the margin of every claim of :func:`tight_claims`."""
+    return float_margins(tight_claims(loop, P, tau / (len(P) - 1), timer))
 
 
 class _TightProblem:

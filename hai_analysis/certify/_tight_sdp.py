@@ -20,7 +20,7 @@ tight paragraph of ``docs/certify.md``).
 
 A solve is only a candidate: the caller maps the solution back and recomputes every margin in numpy.
 The Clarabel status goes through the same table as cvxpy's interface
-(:data:`CLARABEL_STATUS_TO_CVXPY`) and then :data:`~hai_analysis.certify._status.CVXPY_STATUS_TABLE`,
+(:data:`CLARABEL_STATUS_TO_CVXPY`) and then :data:`~hai_analysis.certify.core._status.CVXPY_STATUS_TABLE`,
 so statuses map exactly as for a cvxpy solve (inaccurate never certifies).
 """
 
@@ -32,7 +32,7 @@ import scipy.sparse as sp
 
 from ._clarabel import CLARABEL_STATUS_TO_CVXPY, DIRECT_SOLVE_METHOD, solve_clarabel, svec_index
 from ._clarabel import svec_rows as _svec_rows
-from ._status import CertificateStatus, SolveOutcome
+from .core._status import CertificateStatus, SolveOutcome
 
 __all__ = ["TightSDP", "CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "svec_index", "cascade_basis"]
 

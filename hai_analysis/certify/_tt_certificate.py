@@ -16,8 +16,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .._errors import CertificateError
-from ._sg_certificate import TwoSamplerFile, _number, _plain, read_head
-from ._status import CertificateStatus, Margin
+from ._sg_certificate import OPTIONAL_KEYS, TwoSamplerFile, _number, _plain, read_head, read_methods_tried, read_search
+from .core._status import CertificateStatus, Margin
 from ._two_timer import TwoTimerSystem
 
 __all__ = ["TwoTimerCertificate", "TT_KIND", "TT_FORMAT_VERSION", "TT_REQUIRED_KEYS"]
@@ -118,6 +118,12 @@ class TwoTimerCertificate(TwoSamplerFile):
     front : list
         ``[tau_p, tau_c_max]`` pairs (``tau_c_max`` by bisection, at the front's decay rate).
     margins : tuple of Margin
+    search : dict
+        ``{"tau_hi", "tau_at_ceiling", "front_at_ceiling"}``: which bounds reached the end of the search
+        bracket (lower bounds, printed ``>=``); empty in files written before it existed.
+    methods_tried : list
+        With ``--method auto`` (:func:`~hai_analysis.certify.certify_auto`): each method tried or left out and its
+        outcome; empty otherwise.
     """
 
     status: CertificateStatus
@@ -143,6 +149,8 @@ class TwoTimerCertificate(TwoSamplerFile):
     settings: dict = field(default_factory=dict)
     solver: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
+    search: dict = field(default_factory=dict)
+    methods_tried: list = field(default_factory=list)
     format_version: str = TT_FORMAT_VERSION
     kind: str = TT_KIND
 
@@ -152,7 +160,8 @@ class TwoTimerCertificate(TwoSamplerFile):
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (arrays as nested lists)."""
-        d = {k: _plain(v) for k, v in asdict(self).items() if k not in ("status", "margins", "lam")}
+        d = {k: _plain(v) for k, v in asdict(self).items() if k not in ("status", "margins", "lam")
+             and not (k in OPTIONAL_KEYS and not v)}       # written only when set: older files round-trip exactly
         d["lambda"] = _plain(self.lam)
         d["status"] = self.status.value
         d["margins"] = [m.to_dict() for m in self.margins]
@@ -165,17 +174,19 @@ class TwoTimerCertificate(TwoSamplerFile):
         if status is CertificateStatus.CERTIFIED:
             _check_certified(data)
         kw = {k: data[k] for k in TT_REQUIRED_KEYS if k not in ("status", "margins", "lambda")}
-        return cls(status=status, margins=margins, lam=data["lambda"], **kw)
+        return cls(status=status, margins=margins, lam=data["lambda"], search=read_search(data),
+                   methods_tried=read_methods_tried(data), **kw)
 
     def summary(self) -> str:
         """Short human-readable statement of the claim (or of why there is none)."""
         head = (f"{self.model.get('name')}: {self.status.value} (two timers) relative to "
                 f"{self.operating_point.get('label')}")
         if not self.certified:
-            return f"{head}\n  reason: {self.reason}"
+            return f"{head}\n  reason: {self.reason}{self.methods_text()}"
         reg = self.region
+        ceiling = " (the search ceiling: a lower bound)" if self.search.get("tau_at_ceiling") else ""
         return (f"{head}\n  every sampling with plant intervals in (0, {self.tau_p_star:.4g}] s and commander "
-                f"intervals in (0, {self.tau_c_star:.4g}] s; U = xi' P(eta_p, eta_c) xi decays at least at "
+                f"intervals in (0, {self.tau_c_star:.4g}] s{ceiling}; U = xi' P(eta_p, eta_c) xi decays at least at "
                 f"{self.decay_rate:.3g}/s (grid {self.segments[0]}x{self.segments[1]}, reduction {self.reduction})\n"
                 f"  region: {reg['norm']} norm of {len(reg['components'])} offset components <= {reg['radius']:g}; "
-                f"attraction estimate U <= {reg['sublevel']:.4g}")
+                f"attraction estimate U <= {reg['sublevel']:.4g}" + self.methods_text())

@@ -17,7 +17,8 @@ from .._errors import ParameterError
 from ._pipeline import prepare_blocks, region_level
 from ._problem import CertificationProblem, CertifySettings
 from ._sg_certificate import SmallGainCertificate
-from ._status import CertificateStatus
+from .core._status import CertificateStatus
+from ._search import geometric_bisection
 from ._tt_certificate import TwoTimerCertificate, system_to_dict
 from ._two_timer import TT_SEGMENTS, TwoTimerLMI, TwoTimerSystem
 
@@ -29,27 +30,6 @@ TT_RATE_FLOOR = 1e-3
 TT_RATE_CEILING = 2.0
 #: Geometric bisection steps of the decay-rate search.
 TT_RATE_STEPS = 8
-
-
-def _bisect(ok, lo: float, hi: float, steps: int):
-    """Geometric bisection: the largest value found with ``ok(value)`` true, and its solution, on ``[lo, hi]``.
-
-    ``hi`` is tried after ``lo``: if it holds the search ends there.  ``(None, None)`` if ``lo`` fails.
-    """
-    sol = ok(lo)
-    if not sol.certified:
-        return None, sol
-    best, top = (lo, sol), ok(hi)
-    if top.certified:
-        return hi, top
-    for _ in range(steps):
-        mid = float(np.sqrt(lo * hi))
-        cand = ok(mid)
-        if cand.certified:
-            best, lo = (mid, cand), mid
-        else:
-            hi = mid
-    return best
 
 
 def certify_two_timer(loop, problem: CertificationProblem | None = None, settings: CertifySettings | None = None, *,
@@ -121,15 +101,18 @@ def certify_two_timer(loop, problem: CertificationProblem | None = None, setting
         return lmi.solve(tp, tc, a)
 
     timings = {}
+    search = {"tau_hi": float(settings.tau_hi), "tau_at_ceiling": False, "front_at_ceiling": []}
     if taus_req:
         tp, tc = float(taus_req["plant"]), float(taus_req["commander"])
         sol = at(tp, tc)
         tau_note = "the requested taus"
     else:
-        tau, sol = _bisect(lambda t: at(t, t), settings.tau_lo, settings.tau_hi, settings.tau_steps)
-        tp = tc = tau
-        tau_note = ("the end of the search bracket (tau_hi; larger taus were not tried)" if tau == settings.tau_hi
-                    else f"the largest common tau found by {settings.tau_steps} bisection steps")
+        found = geometric_bisection(lambda t: at(t, t), settings.tau_lo, settings.tau_hi, settings.tau_steps)
+        tp = tc = found.value
+        sol = found.solution
+        search["tau_at_ceiling"] = found.at_ceiling
+        tau_note = ("a lower bound: the end of the search bracket, tau_hi; larger taus were not tried"
+                    if found.at_ceiling else f"the largest common tau found by {settings.tau_steps} bisection steps")
     region = dict(data.region)
     common = dict(base, region=region, reduction=data.reduction, system=system_to_dict(system),
                   coordinates={k: v.to_dict() for k, v in data.coordinates.items()},
@@ -143,16 +126,19 @@ def certify_two_timer(loop, problem: CertificationProblem | None = None, setting
                                    timings={"total_s": time.perf_counter() - t0, "solves": count[0]}, **common)
     timings["tau_s"] = time.perf_counter() - t0
     a_hi = TT_RATE_CEILING * scale
-    _a, best = _bisect(lambda a: at(tp, tc, a), a_min, a_hi, TT_RATE_STEPS)
+    best = geometric_bisection(lambda a: at(tp, tc, a), a_min, a_hi, TT_RATE_STEPS).solution
     sol = best if best is not None and best.certified else sol
     front = []
     if settings.front:
         for fp in settings.front_grid:
             if fp > settings.tau_hi:
                 continue
-            t_c, _s = _bisect(lambda t, fp=fp: at(fp, t), settings.tau_lo, settings.tau_hi, settings.tau_steps)
-            if t_c is not None:
-                front.append([float(fp), float(t_c)])
+            point = geometric_bisection(lambda t, fp=fp: at(fp, t), settings.tau_lo, settings.tau_hi,
+                                        settings.tau_steps)
+            if point.value is not None:
+                front.append([float(fp), point.value])
+                if point.at_ceiling:
+                    search["front_at_ceiling"].append(float(fp))
     timings.update(total_s=time.perf_counter() - t0, solves=count[0])
     region["sublevel"] = region_level(region)
     region["sublevel_meaning"] = "U = xi' P(eta_p, eta_c) xi >= |xi|^2, so U <= sublevel implies the state is in the region"
@@ -160,4 +146,4 @@ def certify_two_timer(loop, problem: CertificationProblem | None = None, setting
               f"at tau_p = {tp:.4g} s, tau_c = {tc:.4g} s ({tau_note}); decay rate {sol.a:.4g}/s")
     return TwoTimerCertificate(CertificateStatus.CERTIFIED, reason, taus={"plant": tp, "commander": tc},
                                P=sol.P.tolist(), lam=sol.lam.tolist(), decay_rate=float(sol.a), front=front,
-                               margins=sol.margins, timings=timings, **common)
+                               margins=sol.margins, timings=timings, search=search, **common)

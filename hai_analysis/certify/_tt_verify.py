@@ -6,28 +6,29 @@
    with the stored one; the block coordinates and timers likewise;
 3. the grid: shape, the exact structural zeros the jump claims on the axes
    and the decoupled states need;
-4. every inequality of :func:`~hai_analysis.certify._two_timer.two_timer_margins`
-   recomputed with numpy eigenvalues from the *recomputed* system, and again
-   exactly in rational arithmetic (every stored float is a dyadic rational;
-   ``h = tau / N`` is formed exactly) for matrices up to ``EXACT_MAX_ROWS``;
-5. the attraction estimate ``sublevel <= r^2`` (``P >= I`` gives ``U >= |xi|^2``).
+4. every claim of :func:`~hai_analysis.certify._two_timer.two_timer_claims`
+   (the list the search solved) recomputed with numpy eigenvalues from the
+   *recomputed* system, and proved on the exact rational matrices of the stored
+   floats at every size (``N / tau`` formed exactly; the verified Cholesky test
+   of :mod:`~hai_analysis.certify.core`);
+5. the attraction estimate ``sublevel <= r^2`` (``P >= I`` gives ``U >= |xi|^2``);
+6. falsification on the nonlinear model: ``U' + a U <= 0`` at random states of the attraction estimate
+   (:mod:`~hai_analysis.certify._tt_falsify`).
 
 A negative outcome is reproduced by running the search again.
 """
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import numpy as np
 
 from ._pipeline import region_level
 from ._problem import CertificationProblem, CertifySettings
-from ._rational import exact_positive_definite, frac_add, frac_matmul, frac_scale, frac_T, to_fractions
 from ._tt_certificate import TwoTimerCertificate
-from ._two_timer import TT_SEGMENTS, TwoTimerSystem, structural_defects, triangles, two_timer_margins
+from ._tt_falsify import falsify_two_timer
+from ._two_timer import TT_SEGMENTS, TwoTimerSystem, structural_defects, two_timer_margins, two_timer_proofs
 from ._verify import VerificationReport
-from ._verify_general import EXACT_MAX_ROWS, MATRIX_TOL, _check, _close, start_checks
+from ._verify_common import MATRIX_TOL, check as _check, close as _close, exact_check, start_checks
 
 __all__ = ["verify_two_timer"]
 
@@ -49,71 +50,8 @@ def _same_system(stored: TwoTimerSystem, fresh: TwoTimerSystem) -> str | None:
     return None
 
 
-def _exact_failure(sys_: TwoTimerSystem, P: np.ndarray, tau_p: float, tau_c: float, a: float, lam: np.ndarray):
-    """First claim that fails in exact rational arithmetic, as ``(claim, witness)``, or None."""
-    n = sys_.n
-    n_p, n_c = P.shape[0] - 1, P.shape[1] - 1
-    Pf = [[to_fractions(P[i, j]) for j in range(n_c + 1)] for i in range(n_p + 1)]
-    eye = [[Fraction(int(r == c)) for c in range(n)] for r in range(n)]
-    if n <= EXACT_MAX_ROWS:
-        for i in range(n_p + 1):
-            for j in range(n_c + 1):
-                ok, why = exact_positive_definite(frac_add(Pf[i][j], eye, Fraction(-1)))
-                if not ok:
-                    return f"P_{i},{j} - I > 0", why
-        kp = [Fraction(int(v)) for v in np.diag(sys_.J_p)]
-        kc = [Fraction(int(v)) for v in np.diag(sys_.J_c)]
-
-        def reset(M, keep):
-            return [[M[r][c] * keep[r] * keep[c] for c in range(n)] for r in range(n)]
-
-        for i in range(1, n_p + 1):
-            for j in range(n_c + 1):
-                ok, why = exact_positive_definite(frac_add(Pf[i][j], reset(Pf[0][j], kp), Fraction(-1)))
-                if not ok:
-                    return f"plant jump at vertex ({i},{j})", why
-        for i in range(n_p + 1):
-            for j in range(1, n_c + 1):
-                ok, why = exact_positive_definite(frac_add(Pf[i][j], reset(Pf[i][0], kc), Fraction(-1)))
-                if not ok:
-                    return f"commander jump at vertex ({i},{j})", why
-    k = sum(sys_.dims)
-    if n + k > EXACT_MAX_ROWS:
-        return None
-    F, Ft = to_fractions(sys_.F), frac_T(to_fractions(sys_.F))
-    E = to_fractions(np.hstack(sys_.E)) if sys_.E else None
-    GG = [frac_matmul(frac_T(to_fractions(G)), to_fractions(G)) for G in sys_.G]
-    d2 = [Fraction(d) ** 2 for d in sys_.delta]
-    inv_hp, inv_hc, fa = Fraction(n_p) / Fraction(tau_p), Fraction(n_c) / Fraction(tau_c), Fraction(a)
-    for t, (verts, (i, j), upper) in enumerate(triangles(n_p, n_c)):
-        if upper:
-            dP = frac_add(frac_scale(frac_add(Pf[i][j + 1], Pf[i][j], Fraction(-1)), inv_hc),
-                          frac_scale(frac_add(Pf[i + 1][j + 1], Pf[i][j + 1], Fraction(-1)), inv_hp))
-        else:
-            dP = frac_add(frac_scale(frac_add(Pf[i + 1][j], Pf[i][j], Fraction(-1)), inv_hp),
-                          frac_scale(frac_add(Pf[i + 1][j + 1], Pf[i + 1][j], Fraction(-1)), inv_hc))
-        lams = [Fraction(float(x)) for x in lam[t]]
-        S = [[Fraction(0)] * n for _ in range(n)]
-        for q, M in enumerate(GG):
-            S = frac_add(S, M, lams[q] * d2[q])
-        for (vi, vj) in verts:
-            Q = Pf[vi][vj]
-            top = frac_add(frac_add(frac_add(frac_add(dP, frac_matmul(Ft, Q)), frac_matmul(Q, F)), Q, fa), S)
-            rows = [list(r) for r in top]
-            if E is not None:
-                QE, EQ = frac_matmul(Q, E), frac_matmul(frac_T(E), Q)
-                L = [lv for lv, dim in zip(lams, sys_.dims) for _ in range(dim)]
-                rows = [r + QE[m] for m, r in enumerate(rows)]
-                rows += [EQ[c] + [(-L[c] if c == c2 else Fraction(0)) for c2 in range(k)] for c in range(k)]
-            neg = [[-x for x in r] for r in rows]
-            ok, why = exact_positive_definite(neg)
-            if not ok:
-                return f"flow triangle {t} at vertex ({vi},{vj})", why
-    return None
-
-
 def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProblem | None = None,
-                     settings: CertifySettings | None = None) -> VerificationReport:
+                     settings: CertifySettings | None = None, *, seed: int = 0) -> VerificationReport:
     """Recheck a :class:`TwoTimerCertificate` against ``loop`` without the SDP solver (module docstring).
 
     Parameters
@@ -124,6 +62,8 @@ def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProb
         The problem it was certified under (the model's hooks).
     settings : CertifySettings, optional
         Default: the settings stored in the certificate.
+    seed : int
+        Seed of the falsification search.
 
     Returns
     -------
@@ -176,11 +116,10 @@ def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProb
                          f"{len(margins)} inequalities; smallest margin {min(m.value - m.required for m in margins):.3e}"
                          if not bad else f"'{bad[0].name}' has lambda_min {bad[0].value:.3e} <= {bad[0].required:.3e}",
                          None if not bad else {"inequality": bad[0].name, "eigenvalue": bad[0].value}))
-    fail = _exact_failure(fresh, P, tp, tc, a, lam)
-    checks.append(_check("positivity, flow and jump claims (exact rational)", fail is None,
-                         "all hold exactly" if fail is None else f"{fail[0]}: {fail[1]}"))
+    checks.append(exact_check("", two_timer_proofs(fresh, P, tp, tc, a, lam)))
     level, allowed = float(cert.region["sublevel"]), region_level({**data.region, "radius": radius})
     checks.append(_check("region of attraction estimate inside the region", level <= allowed * (1 + 1e-12),
                          f"{{U <= {level:.4g}}} must lie in the region: U >= |xi|^2 needs level <= {allowed:.4g}"))
     checks.append(_check("decay rate positive", a > 0, f"a = {a:.4g}/s"))
+    checks.append(falsify_two_timer(cert, oc, _p, data, settings, np.random.default_rng(seed)))
     return VerificationReport(tuple(checks))

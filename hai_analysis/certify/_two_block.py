@@ -39,15 +39,18 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import cvxpy as cp
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
-from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, attempts_note, margin_of, solve_problem
+from .core import (EXACT, FLOAT, SDP, Algebra, ExactMatrix, MatrixClaim, ScalarClaim, exact_proofs, float_margins,
+                   sdp_constraints)
+from .core._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, attempts_note, solve_problem
 
 __all__ = ["UncertainInput", "LinearBlock", "BlockSolution", "solve_block", "best_block", "SmallGainResult",
-           "small_gain", "block_margins", "trigger_form", "GRID_SEGMENTS", "DECAY_RATES", "SMALL_GAIN_SLACK"]
+           "small_gain", "block_margins", "block_claims", "block_proofs", "trigger_form", "GRID_SEGMENTS", "DECAY_RATES", "SMALL_GAIN_SLACK"]
 
 #: Segments of the piecewise-linear P(eta) grid on [0, tau].
 GRID_SEGMENTS = 8
@@ -61,6 +64,9 @@ JUMP_MARGIN = 1e-4
 FLOW_MARGIN = 1e-6
 #: The solver is asked for P_k >= (1 + PD_MARGIN) I; the recheck demands P_k - I > 0.
 PD_MARGIN = 1e-6
+#: A solver's multiplier may come back this far below zero (its feasibility tolerance); it is then clipped to
+#: zero and every inequality is rechecked with the clipped value.  Further below, the solve is not believed.
+MULTIPLIER_SIGN_TOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -148,45 +154,72 @@ class BlockSolution:
         return float(self.beta / (self.a * self.mu)) if self.beta is not None else np.inf
 
 
-def lmi_flow_matrix(block: LinearBlock, Q, dP, a, beta, lam):
-    """The flow LMI matrix at one grid end (numpy or cvxpy expressions)."""
+def lmi_flow_matrix(block: LinearBlock, Q, dP, a, beta, lam, alg: Algebra = FLOAT):
+    """The flow LMI matrix at one grid end, claimed negative definite, in the algebra ``alg``."""
     n, m = block.n, block.n_other
     k = len(block.uncertain)
-    S = sum((lam[i] * u.delta ** 2) * (u.G.T @ u.G) for i, u in enumerate(block.uncertain)) if k else np.zeros((n + m, n + m))
-    top = dP + block.F.T @ Q + Q @ block.F + a * Q
-    rows = [[top, Q @ block.N], [block.N.T @ Q, -beta * np.eye(m)]]
-    blocks_ = cp.bmat if any(isinstance(x, cp.Expression) for x in (Q, dP, beta)) else np.block
-    M = blocks_([[rows[0][0] + S[:n, :n], rows[0][1] + S[:n, n:]], [rows[1][0] + S[n:, :n], rows[1][1] + S[n:, n:]]])
+    F, Nm = alg.mat(block.F), alg.mat(block.N)
+    S = None
+    for i, u in enumerate(block.uncertain):
+        G = alg.mat(u.G)
+        term = (alg.num(lam[i]) * alg.num(u.delta) ** 2) * (G.T @ G)
+        S = term if S is None else S + term
+    if S is None:
+        S = alg.zeros(n + m, n + m)
+    top = dP + F.T @ Q + Q @ F + alg.num(a) * Q
+    M = alg.block([[top + S[:n, :n], Q @ Nm + S[:n, n:]],
+                   [Nm.T @ Q + S[n:, :n], -(alg.num(beta) * alg.eye(m)) + S[n:, n:]]])
     if not k:
         return M
-    E = np.hstack([u.E for u in block.uncertain])
+    E = alg.mat(np.hstack([u.E for u in block.uncertain]))
     dims = [u.E.shape[1] for u in block.uncertain]          # a vector input v_i gets lambda_i I (S-procedure)
-    k = sum(dims)
-    if isinstance(lam[0], cp.Expression):
-        L = cp.diag(cp.hstack([lam[i] * np.ones(d) for i, d in enumerate(dims)]))
-    else:
-        L = np.diag(np.repeat(np.asarray(lam, dtype=float), dims))
     QE = Q @ E
-    return blocks_([[M, blocks_([[QE], [np.zeros((m, k))]])], [blocks_([[QE.T, np.zeros((k, m))]]), -L]])
+    L = alg.diag([alg.num(x) for x in lam], dims)
+    return alg.block([[M, alg.block([[QE], [alg.zeros(m, sum(dims))]])],
+                      [alg.block([[QE.T, alg.zeros(sum(dims), m)]]), -L]])
 
 
-def block_margins(block: LinearBlock, P, tau: float, a: float, beta: float, lam) -> tuple[Margin, ...]:
-    """Recompute, with numpy, ``lambda_min`` of every matrix the block's certificate claims positive."""
+def block_claims(block: LinearBlock, P, h, a, beta, lam, alg: Algebra = FLOAT, lam_sign=None) -> list:
+    """Every inequality of one block's certificate (module docstring), stated once, in the algebra ``alg``.
+
+    ``P`` are the grid's matrices, ``h = tau / N`` the segment length, ``lam`` the multipliers (all of ``alg``:
+    cvxpy variables for the search, floats for the recheck, exact rationals for the verifier).  ``lam_sign``
+    replaces ``lam`` in the multipliers' sign claims (a solver's raw values, judged with its tolerance
+    before they are clipped).
+    """
     N = len(P) - 1
-    h = tau / N
     n = block.n
-    out = [margin_of(f"{block.name}: P_{k} - I > 0", P[k] - np.eye(n), rel=0.0) for k in range(N + 1)]
+    size = n + block.n_other + sum(u.E.shape[1] for u in block.uncertain)
+    eye = alg.eye(n)
+    out = [MatrixClaim(f"{block.name}: P_{k} - I > 0", P[k] - eye, alg.eye(n, PD_MARGIN), rel=0.0)
+           for k in range(N + 1)]
     for k in range(N):
         dP = (P[k + 1] - P[k]) / h
         for end, Q in (("start", P[k]), ("end", P[k + 1])):
-            out.append(margin_of(f"{block.name}: flow segment {k} {end}", -lmi_flow_matrix(block, Q, dP, a, beta, lam)))
-    J = block.J
+            out.append(MatrixClaim(f"{block.name}: flow segment {k} {end}",
+                                   -lmi_flow_matrix(block, Q, dP, a, beta, lam, alg), alg.eye(size, FLOW_MARGIN)))
+    J = alg.mat(block.J)
     for k in range(1, N + 1):
-        out.append(margin_of(f"{block.name}: jump at eta_{k}", P[k] - J.T @ P[0] @ J))
-    # a multiplier claim is non-strict (lambda >= 0): any value >= 0 passes
-    out += [Margin(f"{block.name}: multiplier {u.name} >= 0", float(lam[i]), -np.finfo(float).tiny)
+        out.append(MatrixClaim(f"{block.name}: jump at eta_{k}", P[k] - J.T @ P[0] @ J,
+                               alg.eye(n, JUMP_MARGIN * k / N)))
+    signs = lam if lam_sign is None else lam_sign
+    tol = 0.0 if lam_sign is None else MULTIPLIER_SIGN_TOL
+    out += [ScalarClaim(f"{block.name}: multiplier {u.name} >= 0", signs[i], tol)
             for i, u in enumerate(block.uncertain)]
-    return tuple(out)
+    return out
+
+
+def block_margins(block: LinearBlock, P, tau: float, a: float, beta: float, lam, lam_sign=None) -> tuple[Margin, ...]:
+    """Recompute, with numpy, the margin of every claim of :func:`block_claims`."""
+    return float_margins(block_claims(block, P, tau / (len(P) - 1), a, beta, lam, FLOAT, lam_sign))
+
+
+def block_proofs(block: LinearBlock, P, tau: float, a: float, beta: float, lam):
+    """Prove every claim of :func:`block_claims` exactly on the stored floats (any size; no solver)."""
+    Pe = [ExactMatrix.from_float(Pk) for Pk in P]
+    h = Fraction(float(tau)) / (len(P) - 1)
+    return exact_proofs(block_claims(block, Pe, h, Fraction(float(a)), Fraction(float(beta)),
+                                     [Fraction(float(x)) for x in lam], EXACT))
 
 
 def trigger_form(block: LinearBlock, P_tau: np.ndarray, a: float, beta: float, lam) -> np.ndarray:
@@ -206,22 +239,12 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
     P = [cp.Variable((n, n), symmetric=True) for _ in range(N + 1)]
     beta = cp.Variable(nonneg=True)
     lam = [cp.Variable(nonneg=True) for _ in block.uncertain]
-    eye = np.eye(n)
     r = block.reset
     cons = [P[0][np.ix_(~r, r)] == 0] if r.any() and (~r).any() else []
-    cons += [Pk >> (1.0 + PD_MARGIN) * eye for Pk in P]
     for i in block.decoupled:
         others = [j for j in range(n) if j != i]
         cons += [Pk[i, others] == 0 for Pk in P]
-    size = n + block.n_other + sum(u.E.shape[1] for u in block.uncertain)
-    for k in range(N):
-        dP = (P[k + 1] - P[k]) / h
-        for Q in (P[k], P[k + 1]):
-            M = lmi_flow_matrix(block, Q, dP, a, beta, lam)
-            cons.append(0.5 * (M + M.T) << -FLOW_MARGIN * np.eye(size))
-    for k in range(1, N + 1):
-        jm = P[k] - block.J.T @ P[0] @ block.J
-        cons.append(0.5 * (jm + jm.T) >> JUMP_MARGIN * (k / N) * eye)
+    cons += sdp_constraints(block_claims(block, P, h, a, beta, lam, SDP))
     problem = cp.Problem(cp.Minimize(beta), cons)
     t0 = time.perf_counter()
     out = solve_problem(problem, f"block {block.name} (tau={tau:.4g}, a={a:.3g})", BLOCK_RETRY_SETTINGS)
@@ -239,9 +262,10 @@ def solve_block(block: LinearBlock, tau: float, a: float, segments: int = GRID_S
             M[i, :], M[:, i] = 0.0, 0.0
             M[i, i] = diag
         Pv.append(M)
-    lam_v = tuple(float(max(x.value, 0.0)) for x in lam)
+    lam_raw = tuple(float(x.value) for x in lam)
+    lam_v = tuple(max(x, 0.0) for x in lam_raw)           # clipped; the inequalities are rechecked with it
     b = float(beta.value)
-    margins = block_margins(block, Pv, tau, a, b, lam_v)
+    margins = block_margins(block, Pv, tau, a, b, lam_v, lam_sign=lam_raw)
     bad = [m for m in margins if not m.ok]
     if bad:
         return BlockSolution(block.name, CertificateStatus.NOT_CERTIFIED,

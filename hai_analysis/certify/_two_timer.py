@@ -46,15 +46,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from fractions import Fraction
 
 import cvxpy as cp
 import numpy as np
 
 from .._errors import ModelDimensionError, ParameterError
-from ._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, attempts_note, margin_of, solve_problem
-from ._two_block import FLOW_MARGIN, JUMP_MARGIN, PD_MARGIN, LinearBlock
+from .core._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, attempts_note, solve_problem
+from ._two_block import FLOW_MARGIN, JUMP_MARGIN, MULTIPLIER_SIGN_TOL, PD_MARGIN, LinearBlock
+from .core import (EXACT, FLOAT, SDP, Algebra, ExactMatrix, MatrixClaim, ScalarClaim, exact_proofs, float_margins,
+                   sdp_constraints)
 
 __all__ = ["TwoTimerSystem", "TwoTimerSolution", "TwoTimerLMI", "triangles", "two_timer_margins",
+           "two_timer_claims", "two_timer_proofs",
            "TT_SEGMENTS"]
 
 #: Segments of the grid on each timer's ``[0, tau_i]``.
@@ -153,23 +157,62 @@ def _dP(P, i: int, j: int, upper: bool, inv_hp, inv_hc):
     return (P[i + 1][j] - P[i][j]) * inv_hp + (P[i + 1][j + 1] - P[i + 1][j]) * inv_hc
 
 
-def _flow_matrix(sys_: TwoTimerSystem, Q, dP, a, lam):
-    """``[[dP + F'Q + QF + aQ + S, QE], [E'Q, -Lambda]]`` (numpy, or cvxpy with ``lam`` a Variable)."""
-    expr = isinstance(Q, cp.Expression) or isinstance(lam, cp.Expression)
-    S = sum((lam[k] * d ** 2) * (G.T @ G) for k, (G, d) in enumerate(zip(sys_.G, sys_.delta)))
-    top = dP + sys_.F.T @ Q + Q @ sys_.F + a * Q + S
+def _flow_matrix(sys_: TwoTimerSystem, Q, dP, a, lam, alg: Algebra = FLOAT):
+    """``[[dP + F'Q + QF + aQ + S, QE], [E'Q, -Lambda]]`` in the algebra ``alg``."""
+    F = alg.mat(sys_.F)
+    S = None
+    for k, (G, d) in enumerate(zip(sys_.G, sys_.delta)):
+        Gm = alg.mat(G)
+        term = (alg.num(lam[k]) * alg.num(d) ** 2) * (Gm.T @ Gm)
+        S = term if S is None else S + term
+    top = dP + F.T @ Q + Q @ F + alg.num(a) * Q
+    if S is not None:
+        top = top + S
     if not sys_.E:
         return top
-    E = np.hstack(sys_.E)
-    if expr:
-        L = cp.diag(cp.hstack([lam[k] * np.ones(d) for k, d in enumerate(sys_.dims)]))
-        return cp.bmat([[top, Q @ E], [E.T @ Q, -L]])
-    L = np.diag(np.repeat(np.asarray(lam, float), sys_.dims))
-    return np.block([[top, Q @ E], [E.T @ Q, -L]])
+    E = alg.mat(np.hstack(sys_.E))
+    L = alg.diag([alg.num(lam[k]) for k in range(len(sys_.dims))], sys_.dims)
+    return alg.block([[top, Q @ E], [E.T @ Q, -L]])
 
 
-def two_timer_margins(sys_: TwoTimerSystem, P, tau_p: float, tau_c: float, a: float, lam) -> tuple[Margin, ...]:
-    """Recompute, with numpy, the margin of every inequality the certificate asserts.
+def two_timer_claims(sys_: TwoTimerSystem, P, inv_hp, inv_hc, a, lam, alg: Algebra = FLOAT, lam_sign=None) -> list:
+    """Every inequality of the two-timer certificate (module docstring), stated once, in the algebra ``alg``.
+
+    ``P[i][j]`` are the vertex matrices, ``inv_hp = N_p / tau_p``, ``inv_hc = N_c / tau_c``, ``lam[t]`` the
+    multipliers of triangle ``t`` (all of ``alg``).  ``lam_sign`` replaces ``lam`` in the sign claims (a
+    solver's raw values, judged with its tolerance before they are clipped).
+    """
+    n_p, n_c = len(P) - 1, len(P[0]) - 1
+    n = sys_.n
+    size = n + sum(sys_.dims)
+    eye = alg.eye(n)
+    out = [MatrixClaim(f"P_{i},{j} - I > 0", P[i][j] - eye, alg.eye(n, PD_MARGIN), rel=0.0)
+           for i in range(n_p + 1) for j in range(n_c + 1)]
+    for t, (verts, (i, j), upper) in enumerate(triangles(n_p, n_c)):
+        dP = _dP(P, i, j, upper, inv_hp, inv_hc)
+        for v in verts:
+            out.append(MatrixClaim(f"flow triangle {t} ({'upper' if upper else 'lower'} of cell {i},{j}) at vertex {v}",
+                                   -_flow_matrix(sys_, P[v[0]][v[1]], dP, a, lam[t], alg),
+                                   alg.eye(size, FLOW_MARGIN)))
+    Jp, Jc = alg.mat(sys_.J_p), alg.mat(sys_.J_c)
+    for i in range(1, n_p + 1):
+        for j in range(n_c + 1):
+            out.append(MatrixClaim(f"plant jump at vertex ({i},{j})", P[i][j] - Jp.T @ P[0][j] @ Jp,
+                                   alg.eye(n, JUMP_MARGIN * i / n_p)))
+    for i in range(n_p + 1):
+        for j in range(1, n_c + 1):
+            out.append(MatrixClaim(f"commander jump at vertex ({i},{j})", P[i][j] - Jc.T @ P[i][0] @ Jc,
+                                   alg.eye(n, JUMP_MARGIN * j / n_c)))
+    signs = lam if lam_sign is None else lam_sign
+    tol = 0.0 if lam_sign is None else MULTIPLIER_SIGN_TOL
+    out += [ScalarClaim(f"multiplier {k} of triangle {t} >= 0", signs[t][k], tol)
+            for t in range(len(signs)) for k in range(len(sys_.dims))]
+    return out
+
+
+def two_timer_margins(sys_: TwoTimerSystem, P, tau_p: float, tau_c: float, a: float, lam,
+                      lam_sign=None) -> tuple[Margin, ...]:
+    """Recompute, with numpy, the margin of every claim of :func:`two_timer_claims`.
 
     Parameters
     ----------
@@ -180,24 +223,20 @@ def two_timer_margins(sys_: TwoTimerSystem, P, tau_p: float, tau_c: float, a: fl
     """
     P = np.asarray(P, float)
     n_p, n_c = P.shape[0] - 1, P.shape[1] - 1
-    inv_hp, inv_hc = n_p / tau_p, n_c / tau_c
-    n = sys_.n
-    out = [margin_of(f"P_{i},{j} - I > 0", P[i, j] - np.eye(n), rel=0.0)
-           for i in range(n_p + 1) for j in range(n_c + 1)]
-    for t, (verts, (i, j), upper) in enumerate(triangles(n_p, n_c)):
-        dP = _dP(P, i, j, upper, inv_hp, inv_hc)
-        for v in verts:
-            out.append(margin_of(f"flow triangle {t} ({'upper' if upper else 'lower'} of cell {i},{j}) at vertex {v}",
-                                 -_flow_matrix(sys_, P[v], dP, a, lam[t])))
-    for i in range(1, n_p + 1):
-        for j in range(n_c + 1):
-            out.append(margin_of(f"plant jump at vertex ({i},{j})", P[i, j] - sys_.J_p.T @ P[0, j] @ sys_.J_p))
-    for i in range(n_p + 1):
-        for j in range(1, n_c + 1):
-            out.append(margin_of(f"commander jump at vertex ({i},{j})", P[i, j] - sys_.J_c.T @ P[i, 0] @ sys_.J_c))
     lam = np.asarray(lam, float)
-    out.append(Margin("multipliers >= 0", float(lam.min()) if lam.size else 0.0, -np.finfo(float).tiny))
-    return tuple(out)
+    return float_margins(two_timer_claims(sys_, P, n_p / tau_p, n_c / tau_c, a, lam, FLOAT,
+                                          None if lam_sign is None else np.asarray(lam_sign, float)))
+
+
+def two_timer_proofs(sys_: TwoTimerSystem, P, tau_p: float, tau_c: float, a: float, lam):
+    """Prove every claim of :func:`two_timer_claims` exactly on the stored floats (any size; no solver)."""
+    P = np.asarray(P, float)
+    n_p, n_c = P.shape[0] - 1, P.shape[1] - 1
+    Pe = [[ExactMatrix.from_float(P[i, j]) for j in range(n_c + 1)] for i in range(n_p + 1)]
+    lam = np.asarray(lam, float)
+    lam_e = [[Fraction(float(x)) for x in row] for row in lam]
+    return exact_proofs(two_timer_claims(sys_, Pe, Fraction(n_p) / Fraction(float(tau_p)),
+                                         Fraction(n_c) / Fraction(float(tau_c)), Fraction(float(a)), lam_e, EXACT))
 
 
 def structural_defects(sys_: TwoTimerSystem, P) -> list[str]:
@@ -258,28 +297,15 @@ class TwoTimerLMI:
         self._a = cp.Parameter(nonneg=True)
         P = [[cp.Variable((n, n), symmetric=True) for _ in range(n_c + 1)] for _ in range(n_p + 1)]
         lam = [cp.Variable(k, nonneg=True) if k else None for _ in range(2 * n_p * n_c)]
-        eye = np.eye(n)
-        cons = [P[i][j] >> (1.0 + PD_MARGIN) * eye for i in range(n_p + 1) for j in range(n_c + 1)]
+        cons = []
         for s in system.decoupled:
             others = [m for m in range(n) if m != s]
             cons += [P[i][j][s, others] == 0 for i in range(n_p + 1) for j in range(n_c + 1)]
         rp, rc = system.reset(system.J_p), system.reset(system.J_c)
         cons += [P[0][j][np.ix_(~rp, rp)] == 0 for j in range(n_c + 1)]
         cons += [P[i][0][np.ix_(~rc, rc)] == 0 for i in range(n_p + 1)]
-        for i in range(1, n_p + 1):
-            for j in range(n_c + 1):
-                X = P[i][j] - system.J_p.T @ P[0][j] @ system.J_p
-                cons.append(0.5 * (X + X.T) >> JUMP_MARGIN * (i / n_p) * eye)
-        for i in range(n_p + 1):
-            for j in range(1, n_c + 1):
-                X = P[i][j] - system.J_c.T @ P[i][0] @ system.J_c
-                cons.append(0.5 * (X + X.T) >> JUMP_MARGIN * (j / n_c) * eye)
-        size = n + sum(system.dims)
-        for t, (verts, (i, j), upper) in enumerate(triangles(n_p, n_c)):
-            dP = _dP(P, i, j, upper, self._inv_hp, self._inv_hc)
-            for v in verts:
-                M = _flow_matrix(system, P[v[0]][v[1]], dP, self._a, lam[t] if k else ())
-                cons.append(0.5 * (M + M.T) << -FLOW_MARGIN * np.eye(size))
+        cons += sdp_constraints(two_timer_claims(system, P, self._inv_hp, self._inv_hc, self._a,
+                                                 lam if k else [()] * len(lam), SDP))
         self._P, self._lam = P, lam
         self._problem = cp.Problem(cp.Minimize(0), cons)
 
@@ -298,8 +324,9 @@ class TwoTimerLMI:
         P = np.array([[0.5 * (v.value + v.value.T) for v in row] for row in self._P])
         self._impose_structure(P)
         k = len(self.system.E)
-        lam = np.array([np.maximum(l.value, 0.0) for l in self._lam]) if k else np.zeros((2 * n_p * n_c, 0))
-        margins = two_timer_margins(self.system, P, tau_p, tau_c, a, lam)
+        raw = np.array([l.value for l in self._lam]) if k else np.zeros((2 * n_p * n_c, 0))
+        lam = np.maximum(raw, 0.0)          # clipped; every inequality is rechecked with it
+        margins = two_timer_margins(self.system, P, tau_p, tau_c, a, lam, lam_sign=raw)
         bad = [m for m in margins if not m.ok]
         if bad:
             return TwoTimerSolution(CertificateStatus.NOT_CERTIFIED,

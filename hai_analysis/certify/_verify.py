@@ -11,9 +11,10 @@ from ._certificate import Certificate
 from ._certify import emulation_data
 from ._loop import LinearLoop
 from ._periodic import exact_periodic_limit
-from ._rational import (RATIONAL_MAX_DIM, exact_positive_definite, frac_add, frac_matmul, frac_scale, frac_T,
-                        to_fractions)
-from ._status import CertificateStatus, margin_of
+from ._lmi import closed_form_claims
+from ._tight import tight_claims
+from .core import EXACT, ExactMatrix, MatrixClaim, exact_proofs, float_margins
+from .core._status import CertificateStatus
 from ._tau import phi_ode_tau
 
 __all__ = ["verify", "VerificationReport", "Check"]
@@ -61,45 +62,37 @@ class VerificationReport:
         return pd.DataFrame([c.__dict__ for c in self.checks])
 
 
-def _pd_checks(name: str, M: np.ndarray, M_exact=None) -> list[Check]:
-    """Eigenvalue check with safety margin, plus the exact rational check when small enough."""
-    mg = margin_of(name, M)
-    out = [Check(f"{name} [eig]", mg.ok, f"lambda_min = {mg.value:.6e}, needs > {mg.required:.3e}",
-                 "" if mg.ok else f"witness: lambda_min({name}) = {mg.value:.6e}")]
-    if M_exact is not None and len(M_exact) <= RATIONAL_MAX_DIM:
-        ok, wit = exact_positive_definite(M_exact)
-        out.append(Check(f"{name} [exact]", ok, "rational LDL' pivots", "" if ok else f"witness: {wit}"))
+def _claim_checks(float_claims, exact_claims=None) -> list[Check]:
+    """Per claim, the eigenvalue check with its safety margin and, with ``exact_claims`` (the same list built
+    exactly), the exact decision at any size (:func:`~hai_analysis.certify.core.exact_proofs`)."""
+    out = []
+    proofs = exact_proofs(exact_claims) if exact_claims is not None else [None] * len(float_claims)
+    with np.errstate(over="ignore", invalid="ignore"):   # a huge stored entry overflows: the checks then fail
+        margins = float_margins(float_claims)
+    for mg, pr in zip(margins, proofs):
+        out.append(Check(f"{mg.name} [eig]", mg.ok, f"lambda_min = {mg.value:.6e}, needs > {mg.required:.3e}",
+                         "" if mg.ok else f"witness: lambda_min({mg.name}) = {mg.value:.6e}"))
+        if pr is not None:
+            out.append(Check(f"{pr.name} [exact]", pr.proved, f"exact rational matrix ({pr.rows} rows): {pr.detail}",
+                             "" if pr.proved else f"witness: {pr.detail}"))
     return out
 
 
-def _sym(M):
-    """Exact rational symmetrisation (M + M')/2."""
-    return frac_scale(frac_add(M, frac_T(M)), Fraction(1, 2))
+def _exact_or_none(build):
+    """The claims built exactly, or None when a stored entry is not finite (the float checks then fail)."""
+    try:
+        return build()
+    except (ValueError, OverflowError):
+        return None
 
 
 def _closed_form_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
-    acl, be, ch, G = emulation_data(loop)
     gamma, L = float(cert.constants["gamma"]), float(cert.constants["L"])
     P = np.array(cert.lyapunov["P"], dtype=float)
-    checks = _pd_checks("P > 0", P, to_fractions(P))
-    n, m = acl.shape[0], be.shape[1]
     with np.errstate(over="ignore", invalid="ignore"):   # a huge stored entry overflows: the checks then fail
-        brl = np.block([[acl.T @ P + P @ acl + ch.T @ ch, P @ be], [be.T @ P, -gamma**2 * np.eye(m)]])
-    exact = None
-    if n + m <= RATIONAL_MAX_DIM:
-        Af, Bf, Cf, Pf = (to_fractions(M) for M in (acl, be, ch, P))
-        g2 = Fraction(gamma) ** 2
-        tl = frac_add(frac_add(frac_matmul(frac_T(Af), Pf), frac_matmul(Pf, Af)), frac_matmul(frac_T(Cf), Cf))
-        pb = frac_matmul(Pf, Bf)
-        rows = [r + list(pr) for r, pr in zip(tl, pb)]
-        rows += [list(c) + [-g2 * (i == j) for j in range(m)] for i, c in enumerate(frac_T(pb))]
-        exact = frac_scale(rows, Fraction(-1))      # -BRL, claimed positive definite
-        exact = _sym(exact)
-    checks += _pd_checks("-BRL(P, gamma) > 0", -brl, exact)
-    Gf = to_fractions(G)
-    LtL = [[Fraction(L) ** 2 * (i == j) for j in range(G.shape[1])] for i in range(G.shape[1])]
-    checks += _pd_checks("L^2 I - (CBK)'(CBK) > 0", L**2 * np.eye(G.shape[1]) - G.T @ G,
-                         frac_add(LtL, frac_matmul(frac_T(Gf), Gf), Fraction(-1)))
+        claims = closed_form_claims(*emulation_data(loop), P, gamma, L)
+    checks = _claim_checks(claims, _exact_or_none(lambda: closed_form_claims(*emulation_data(loop, EXACT), P, gamma,
+                                                                             L, EXACT)))
     bound = phi_ode_tau(gamma, L, float(cert.constants.get("lam", 0.0)))
     ok = cert.tau_star <= bound * (1.0 + TAU_ODE_REL_TOL)
     checks.append(Check("tau* <= phi-ODE bound", ok, f"tau* = {cert.tau_star:.9g}, phi ODE gives {bound:.9g}",
@@ -112,42 +105,21 @@ def _tight_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
     timer = cert.constants["timer"]
     N = len(P) - 1
     tau = float(cert.tau_star)
-    F, J = loop.flow_matrix(), loop.jump_matrix()
-    n, d = loop.n_states, F.shape[0]
+    n, d = loop.n_states, loop.n_states + loop.n_outputs
     checks = []
-    ok = N == int(cert.constants["segments"]) and all(M.shape == (d, d) for M in P)
-    checks.append(Check("grid shape", ok, f"{N} segments of {d}x{d} matrices"))
+    ok = N == int(cert.constants["segments"]) and all(M.shape == (d, d) for M in P) and timer in ("elapsed",
+                                                                                                 "remaining")
+    checks.append(Check("grid shape", ok, f"{N} segments of {d}x{d} matrices, timer {timer!r}"))
     if not ok:
         return checks
     zero = bool(np.all(P[0][:n, n:] == 0.0) and np.all(P[0][n:, :n] == 0.0))
     checks.append(Check("P(0) x-e block exactly zero", zero, "needed by the jump at eta -> 0",
                         "" if zero else f"witness: max |P(0)[x,e]| = {np.max(np.abs(P[0][:n, n:])):.3e}"))
-    use_exact = d <= RATIONAL_MAX_DIM
-    Pf = [to_fractions(M) for M in P] if use_exact else [None] * (N + 1)
-    Ff, Jf = (to_fractions(F), to_fractions(J)) if use_exact else (None, None)
-    hf = Fraction(tau) / N
-    sign = 1.0 if timer == "elapsed" else -1.0
-    for k in range(N + 1):
-        checks += _pd_checks(f"P({k}) > 0", P[k], Pf[k])
-    for k in range(N):
-        dP = (P[k + 1] - P[k]) / (tau / N)
-        for end, idx in (("start", k), ("end", k + 1)):
-            Q = sign * dP + F.T @ P[idx] + P[idx] @ F
-            Qf = None
-            if use_exact:
-                dPf = frac_scale(frac_add(Pf[k + 1], Pf[k], Fraction(-1)), Fraction(int(sign)) / hf)
-                Qf = frac_add(dPf, frac_add(frac_matmul(frac_T(Ff), Pf[idx]), frac_matmul(Pf[idx], Ff)))
-                Qf = frac_scale(_sym(Qf), Fraction(-1))
-            checks += _pd_checks(f"flow segment {k} {end}", -Q, Qf)
-    for k in range(1, N + 1):
-        if timer == "elapsed":
-            jm, a, b = P[k] - J.T @ P[0] @ J, k, 0
-        else:
-            jm, a, b = P[0] - J.T @ P[k] @ J, 0, k
-        jf = None
-        if use_exact:
-            jf = _sym(frac_add(Pf[a], frac_matmul(frac_matmul(frac_T(Jf), Pf[b]), Jf), Fraction(-1)))
-        checks += _pd_checks(f"jump at eta_{k}", jm, jf)
+    with np.errstate(over="ignore", invalid="ignore"):
+        claims = tight_claims(loop, P, tau / N, timer)
+    checks += _claim_checks(claims,
+                            _exact_or_none(lambda: tight_claims(loop, [ExactMatrix.from_float(M) for M in P],
+                                                                Fraction(tau) / N, timer, EXACT)))
     h_ex = exact_periodic_limit(loop)
     ok = tau <= h_ex
     checks.append(Check("tau* <= exact periodic limit", ok, f"tau* = {tau:.6g}, periodic limit {h_ex:.6g}",
@@ -156,9 +128,7 @@ def _tight_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
 
 
 def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
-    from fractions import Fraction
-
-    from ._lifted import balanced_data, lifted_cells, lifted_lmis
+    from ._lifted import lifted_claims
     from ._lifted_coords import LiftedCoordinates
 
     c = cert.constants
@@ -184,15 +154,14 @@ def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
     checks.append(Check("cells cover [0, tau*]", ok, f"last edge^2 = {edges[-1] ** 2:.12g} vs tau* / time_unit = "
                         f"{tau / coords.unit:.12g}",
                         "" if ok else "witness: intervals near tau* are not covered by any cell"))
-    A, Acl, _ = balanced_data(loop, coords)
-    eps = eps * coords.unit                   # the LMIs are in the time unit (exact: a power of two)
-    exact = 2 * n <= RATIONAL_MAX_DIM
-    checks += _pd_checks("P > 0", P, to_fractions(P))
-    bound = p_bar * np.eye(n) - P
-    checks += _pd_checks("p_bar I - P > 0", bound, to_fractions(bound) if exact else None)
-    for name, M in lifted_lmis(lifted_cells(A, Acl, edges), P, p_bar, eps, mu=0.0):
-        M = 0.5 * (M + M.T)
-        checks += _pd_checks(name, M, to_fractions(M) if exact else None)
+    # each claim exactly on its matrix: P and p_bar I - P from the stored floats, each cell LMI as computed
+    # (its expm-rounded entries; the solver's margin mu p_bar is left as room for that rounding)
+    with np.errstate(over="ignore", invalid="ignore"):
+        claims = lifted_claims(loop, P, p_bar, coords, edges, eps)
+    checks += _claim_checks(claims, _exact_or_none(lambda: [
+        MatrixClaim("P > 0", ExactMatrix.from_float(P)),
+        MatrixClaim("p_bar I - P > 0", EXACT.eye(n, p_bar) - ExactMatrix.from_float(P)),
+        *(MatrixClaim(c.name, ExactMatrix.from_float(c.matrix)) for c in claims[2:])]))
     h_ex = exact_periodic_limit(loop)
     ok = tau <= h_ex
     checks.append(Check("tau* <= exact periodic limit", ok, f"tau* = {tau:.6g}, periodic limit {h_ex:.6g}",
@@ -205,10 +174,11 @@ def verify(certificate: Certificate, loop: LinearLoop) -> VerificationReport:
 
     Checks, in order: status is CERTIFIED; the loop's fingerprint equals the
     certificate's and the certificate's stored matrices hash to it; every
-    asserted matrix inequality by eigenvalues (with the safety margin of
-    :func:`margin_of`) **and** exactly in rational arithmetic (LDL' pivots of
-    the rationalised matrix; the floats are exact dyadic rationals) when the
-    matrix has at most ``RATIONAL_MAX_DIM`` rows; tau* against the phi ODE
+    asserted matrix inequality (the method's claims, the list its search
+    solved) by eigenvalues (with the safety margin of :func:`margin_of`)
+    **and** exactly at every size (the loop's flow and emulation matrices
+    formed exactly from the stored A, B, K, C; the verified Cholesky test, or
+    exact elimination below its resolution); tau* against the phi ODE
     (closed form) or the periodic limit (tight, lifted).  The lifted method's
     matrices are recomputed from the loop (matrix exponentials in floats, in
     the stored balanced coordinates); each cell LMI is checked without the

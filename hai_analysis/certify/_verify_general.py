@@ -8,8 +8,9 @@ to be about:
    problem's hook, or the dense blocks with interval bounds) and compared
    with the stored ``F``, ``N``, ``J``, coordinates and remainder bounds;
 3. every matrix inequality: numpy eigenvalues against the stated safety
-   margin, and exactly in rational arithmetic for matrices up to
-   :data:`EXACT_MAX_ROWS`;
+   margin, and proved on the exact rational matrices of the stored floats at
+   every size (:mod:`~hai_analysis.certify.core`: the claims the search solved,
+   read from the same list);
 4. the small gain ``c_p c_c < 1``, the ``rho`` sandwich
    ``chi_p < rho < chi_c^{-1}`` (linear, so one point proves all ``s > 0``),
    the certified rate ``kappa`` and the attraction estimate inside the region;
@@ -24,8 +25,6 @@ by extracting its linear loop and running the linear verifier.
 
 from __future__ import annotations
 
-import json
-from fractions import Fraction
 
 import casadi as ca
 import numpy as np
@@ -33,32 +32,16 @@ import numpy as np
 from ._lyapunov import CertificateLyapunov
 from ._pipeline import certify, decay_rate, sublevel
 from ._problem import CertificationProblem, CertifySettings
-from ._rational import exact_positive_definite, frac_add, frac_matmul, frac_scale, frac_T, to_fractions
-from ._two_block import LinearBlock, UncertainInput, block_margins, trigger_form
+from ._two_block import LinearBlock, UncertainInput, block_margins, block_proofs, trigger_form
 from ._verify import Check, VerificationReport
+from ._verify_common import FALSIFICATION_TOL, MATRIX_TOL, check as _check, close as _close, exact_check, start_checks
 
-__all__ = ["verify_certificate", "MATRIX_TOL", "FALSIFICATION_TOL", "EXACT_MAX_ROWS", "IPOPT_STARTS"]
+__all__ = ["verify_certificate", "FALSIFICATION_TOL", "IPOPT_STARTS"]
 
-#: Stored and recomputed model matrices must agree to this (relative to max(1, |M|)).
-MATRIX_TOL = 1e-8
-#: Slack of the falsification inequality (relative to max(1, V)).
-FALSIFICATION_TOL = 1e-7
-#: Largest matrix checked exactly in rational arithmetic.
-EXACT_MAX_ROWS = 16
 #: Worst random states refined by IPOPT, per block.
 IPOPT_STARTS = 3
 #: Stored and recomputed gains and rates must agree to this (relative).
 GAIN_REL_TOL = 1e-9
-
-
-def _check(name: str, passed: bool, detail: str, witness=None) -> Check:
-    return Check(name, bool(passed), detail, "" if witness is None else json.dumps(witness, default=float))
-
-
-def _close(a, b) -> bool:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return a.shape == b.shape and bool(
-        np.max(np.abs(a - b), initial=0.0) <= MATRIX_TOL * max(1.0, np.max(np.abs(b), initial=0.0)))
 
 
 def _block_from(rec: dict, name: str) -> LinearBlock:
@@ -78,75 +61,6 @@ def _same_block(stored: LinearBlock, block: LinearBlock, rec: dict, coords) -> b
             and list(c["q_index"]) == list(coords.q_index) and _close(c["lift"], coords.lift)
             and c.get("decoupled") == coords.decoupled
             and _close(c.get("scale", np.ones(coords.n)), coords.scales()))
-
-
-def start_checks(cert, loop, problem, settings):
-    """``(problem, settings, [fingerprint check])``: the defaults and the first check of every two-sampler kind."""
-    problem = problem or CertificationProblem()
-    settings = settings or CertifySettings(**{k: tuple(v) if isinstance(v, list) else v
-                                             for k, v in cert.settings.items()})
-    fp = loop.fingerprint(problem.params)
-    check = _check("fingerprint", fp == cert.fingerprint,
-                   "the model hashes to the stored fingerprint" if fp == cert.fingerprint
-                   else f"fingerprint {fp[:12]}... != stored {cert.fingerprint[:12]}... (another model, or other "
-                   "parameter values)")
-    return problem, settings, [check]
-
-
-def _frac_flow(block: LinearBlock, Q, dP, a: Fraction, beta: Fraction, lam) -> list:
-    """``-M`` of :func:`lmi_flow_matrix` in exact rational arithmetic, symmetrised exactly."""
-    n, m = block.n, block.n_other
-    F, N = to_fractions(block.F), to_fractions(block.N)
-    size = n + m
-    S = [[Fraction(0)] * size for _ in range(size)]
-    for i, u in enumerate(block.uncertain):
-        G = to_fractions(u.G)
-        S = frac_add(S, frac_matmul(frac_T(G), G), Fraction(float(lam[i])) * Fraction(u.delta) ** 2)
-    top = frac_add(frac_add(frac_add(dP, frac_matmul(frac_T(F), Q)), frac_matmul(Q, F)), Q, a)
-    QN = frac_matmul(Q, N)
-    rows = [top[r] + QN[r] for r in range(n)]
-    NQ = frac_T(QN)
-    rows += [NQ[r] + [(-beta if r == c else Fraction(0)) for c in range(m)] for r in range(m)]
-    rows = [[rows[r][c] + S[r][c] for c in range(size)] for r in range(size)]
-    if block.uncertain:
-        E = to_fractions(np.hstack([u.E for u in block.uncertain]))
-        L = [Fraction(float(lam[i])) for i, u in enumerate(block.uncertain) for _ in range(u.E.shape[1])]
-        QE = frac_matmul(Q, E)
-        k = len(L)
-        rows = [rows[r] + (QE[r] if r < n else [Fraction(0)] * k) for r in range(size)]
-        EQ = frac_T(QE)
-        rows += [EQ[r] + [Fraction(0)] * m + [(-L[r] if r == c else Fraction(0)) for c in range(k)] for r in range(k)]
-    half = Fraction(1, 2)
-    return [[-(rows[r][c] + rows[c][r]) * half for c in range(len(rows))] for r in range(len(rows))]
-
-
-def _exact(block: LinearBlock, rec: dict, P) -> tuple | None:
-    """First failing claim in exact rational arithmetic (every stored float is a dyadic rational), or None."""
-    n = block.n
-    Pf = [to_fractions(Pk) for Pk in P]
-    eye = [[Fraction(int(r == c)) for c in range(n)] for r in range(n)]
-    keep = [Fraction(int(v)) for v in np.diag(block.J)]
-    P0_kept = [[Pf[0][r][c] * keep[r] * keep[c] for c in range(n)] for r in range(n)]
-    for k, Pk in enumerate(Pf):
-        mats = [(f"P_{k} - I", frac_add(Pk, eye, Fraction(-1)))]
-        if k:
-            mats.append((f"jump at eta_{k}", frac_add(Pk, P0_kept, Fraction(-1))))
-        for label, M in mats:
-            if n <= EXACT_MAX_ROWS:
-                ok, why = exact_positive_definite(M)
-                if not ok:
-                    return label, why
-    if n + block.n_other + sum(u.E.shape[1] for u in block.uncertain) > EXACT_MAX_ROWS:
-        return None
-    inv_h = Fraction(len(P) - 1) / Fraction(float(rec["tau"]))
-    a, beta = Fraction(float(rec["a"])), Fraction(float(rec["beta"]))
-    for k in range(len(P) - 1):
-        dP = frac_scale(frac_add(Pf[k + 1], Pf[k], Fraction(-1)), inv_h)
-        for end, Q in (("start", Pf[k]), ("end", Pf[k + 1])):
-            ok, why = exact_positive_definite(_frac_flow(block, Q, dP, a, beta, rec["lambda"]))
-            if not ok:
-                return f"flow segment {k} {end}", why
-    return None
 
 
 def _block_checks(name, rec, block, coords) -> list[Check]:
@@ -182,9 +96,8 @@ def _block_checks(name, rec, block, coords) -> list[Check]:
                       f"{len(margins)} inequalities; smallest margin {min(m.value - m.required for m in margins):.3e}"
                       if not bad else f"'{bad[0].name}' has lambda_min {bad[0].value:.3e} <= {bad[0].required:.3e}",
                       None if not bad else {"inequality": bad[0].name, "eigenvalue": bad[0].value}))
-    fail = _exact(block, rec, P)
-    out.append(_check(f"{name}: positivity, flow and jump claims (exact rational)", fail is None,
-                      "all hold exactly" if fail is None else f"{fail[0]}: {fail[1]}"))
+    out.append(exact_check(f"{name}: ", block_proofs(block, P, float(rec["tau"]), float(rec["a"]),
+                                                     float(rec["beta"]), rec["lambda"])))
     return out
 
 
@@ -291,7 +204,7 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
     if isinstance(cert, TwoTimerCertificate):
         from ._tt_verify import verify_two_timer
 
-        return verify_two_timer(cert, loop, problem, settings)
+        return verify_two_timer(cert, loop, problem, settings, seed=seed)
     if not isinstance(cert, SmallGainCertificate):
         return VerificationReport((_check("kind", False, f"not a certificate: {type(cert).__name__}"),))
     problem, settings, checks = start_checks(cert, loop, problem, settings)

@@ -25,6 +25,9 @@ _LAZY = {
     "builtin_problem": "._certify_builtin", "model_record": "._certify_builtin", "rebuild": "._certify_builtin",
     "verify_builtin": "._certify_builtin",
 }
+from ._file_models import is_model_file
+from ._export import export_model
+from ._search_rescue_params import CONVERGENCE_TOL
 
 
 def __getattr__(name: str):
@@ -42,4 +45,5 @@ __all__ = ["search_and_rescue_problem", "builtin_problem", "model_record", "rebu
            "tabuada_initial_state", "tabuada_loop", "MODELS", "BuiltinModel", "parse_overrides", "resolve_model",
            "HORIZON", "KAPPA_NAMES", "KP_VALUES", "MISSIONS", "TAUS", "Mission", "SearchRescueConfig",
            "certify_search_and_rescue", "classical_etc_loop", "commander_equilibrium", "model_fingerprint",
-           "verify_search_and_rescue", "mission_initial_state", "search_and_rescue"]
+           "verify_search_and_rescue", "mission_initial_state", "search_and_rescue", "is_model_file", "export_model", "CONVERGENCE_TOL",
+]

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from .._errors import ModelDimensionError
-from ..blocks._freeze import freeze
+from ..blocks import freeze
 from ..simulate import HybridSystem, JumpComponent
 
 __all__ = ["classical_etc_loop"]

@@ -95,7 +95,7 @@ def export_model(name: str, params: Mapping[str, float] | None = None) -> str:
     True
     """
     from ..modelfile import loads_model
-    from . import MODELS
+    from ._models import MODELS
 
     text = model_file_text(name)
     spec = MODELS[name]

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .._errors import ParameterError
-from ._registry import BuiltinModel
+from ._builtin_model import BuiltinModel
 
 __all__ = ["file_model", "is_model_file", "FileSettings"]
 
@@ -47,7 +47,7 @@ def is_model_file(path: str | Path) -> bool:
 
 def _registered_twin(loop) -> BuiltinModel | None:
     """The registered model with a certification hook whose default build has ``loop``'s fingerprint."""
-    from ._registry import MODELS
+    from ._models import MODELS
 
     fp = loop.fingerprint()
     for spec in MODELS.values():

@@ -63,7 +63,7 @@ with a DC gain ``|ℓ| < 1`` and stable blocks has no finite periodic limit;
 a certificate's ``tau*`` bound is therefore only a conservative number here.
 
 **Triggers** (relative thresholds in the style of Tabuada 2007, with the
-time regularisation of PAPER-NOTES section 2.1).  Plant sampler:
+time regularisation of docs/model.md, flow and jump sets).  Plant sampler:
 ``V_p = σ_s² (Ya - y*)²``, ``W_p = e_m²``, with ``y* = x*`` written through the
 parameters; commander sampler: ``V_c = σ_i² (Yc - Yc*)²``, ``W_u = e_u²``,
 ``Yc* = R* = x*``.  A sampler samples when its timer has reached its minimum

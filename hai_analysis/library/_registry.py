@@ -10,96 +10,15 @@ configuration (changes the graph, e.g. ``reference_reading=typeset``,
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
-from typing import Callable, Mapping
+from typing import Mapping
 
 from .._errors import ParameterError
 from .._input import MAX_TAU
-from ..loop import ClosedLoop
+from ._builtin_model import BuiltinModel
+from ._file_models import file_model, is_model_file
+from ._models import MODELS
 
 __all__ = ["BuiltinModel", "MODELS", "resolve_model", "parse_overrides"]
-
-
-@dataclass(frozen=True)
-class BuiltinModel:
-    """A ready model: how to build it, how to start its missions, and its hooks.
-
-    Every layer above the library reads model-specific knowledge from these
-    hooks, never from a model's name.
-
-    Attributes
-    ----------
-    name, description : str
-    config_type : type
-        Frozen dataclass of structural settings (with ``with_overrides``).
-    build : callable
-        ``build(config) -> ClosedLoop``.
-    initial_state : callable
-        ``initial_state(loop, mission, params) -> z0``.
-    missions : tuple of str
-        Named initial conditions.
-    convergence : callable, optional
-        ``convergence(loop, params) -> (criterion, threshold, metric name)``
-        with ``criterion(traj, z0) -> (converged, metric)``: what "the loop
-        converged" means in sweeps and boundaries.  ``None``: distance of the
-        non-timer states to the loop's operating point.
-    summary_extras : callable, optional
-        ``summary_extras(loop, traj, params) -> dict`` added to a run summary
-        under the model's name.
-    certification : callable, optional
-        ``certification(config, params, options) -> CertificationProblem``:
-        the problem (manifold, hooks) the certificate is about; ``None``: the
-        general pipeline's defaults (an equilibrium found by Newton, dense
-        blocks, interval remainder bounds).
-    certify_options : tuple of str
-        Names of the options ``certification`` accepts (e.g. ``manifold``).
-    legacy_options : mapping
-        Option values a certificate's record means when it lacks the key (it
-        was made before the option existed), applied when rebuilding it.
-    certifiable : str
-        What can be certified about the model (listed by ``models --json``).
-    """
-
-    name: str
-    description: str
-    config_type: type
-    build: Callable[[object], ClosedLoop]
-    initial_state: Callable[[ClosedLoop, str, object], object]
-    missions: tuple[str, ...]
-    convergence: Callable | None = None
-    summary_extras: Callable | None = None
-    certification: Callable | None = None
-    certify_options: tuple[str, ...] = ()
-    certifiable: str = ""
-    legacy_options: Mapping = field(default_factory=dict)
-
-
-def _registry() -> dict[str, BuiltinModel]:
-    from ._search_rescue_hooks import SEARCH_AND_RESCUE
-    from ._tabuada_loop import TABUADA_MISSIONS, TabuadaConfig, tabuada_initial_state, tabuada_loop
-
-    tabuada = BuiltinModel(
-        "tabuada2007", "the classical one-sampler event-triggered loop of Tabuada (2007) as a ClosedLoop "
-        "(tau parameter 'tau')", TabuadaConfig, tabuada_loop, tabuada_initial_state, tuple(TABUADA_MISSIONS),
-        certifiable="one-sampler linear certificate (closed form and tight P(eta)), identical to the linear-loop path")
-    from ._hover_trust import HOVER_TRUST_MISSIONS, HoverTrustConfig, hover_trust_initial_state, hover_trust_loop
-    from ._linear_hai import LINEAR_HAI_MISSIONS, LinearHAIConfig, linear_hai_initial_state, linear_hai_loop
-
-    linear = BuiltinModel(
-        "linear_hai", "a linear five-state human-autonomy loop (vehicle, performance, trust with momentum; tau "
-        "parameters 'h_status' and 'h_intervention')", LinearHAIConfig, linear_hai_loop, linear_hai_initial_state,
-        tuple(LINEAR_HAI_MISSIONS),
-        certifiable="two-sampler small-gain certificate at its equilibrium (dense blocks; linear, so exact)")
-    hover = BuiltinModel(
-        "hover_trust", "the paper's commander chain with an asymmetric 'quick to lose, slow to gain' trust, on a "
-        "hovering swarm around a fixed centre", HoverTrustConfig, hover_trust_loop, hover_trust_initial_state,
-        tuple(HOVER_TRUST_MISSIONS),
-        certifiable="two-sampler small-gain certificate at its equilibrium, local on a box (dense blocks, "
-                    "interval bound of the cohesion and trust nonlinearities)")
-    return {m.name: m for m in (SEARCH_AND_RESCUE, tabuada, linear, hover)}
-
-
-MODELS: Mapping[str, BuiltinModel] = _registry()
 
 
 def parse_overrides(items) -> dict[str, str]:
@@ -161,8 +80,6 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
         (by :attr:`loop.samplers.tau_names <hai_analysis.loop.ClosedLoop.samplers>`)
         outside ``(0, MAX_TAU]`` (:data:`hai_analysis._input.MAX_TAU`).
     """
-    from ._file_models import file_model, is_model_file
-
     if name in MODELS:
         model = MODELS[name]
     elif is_model_file(name):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._registry import BuiltinModel
+from ._builtin_model import BuiltinModel
 from ._search_rescue import mission_initial_state, search_and_rescue
 from ._search_rescue_equilibrium import commander_equilibrium
 from ._search_rescue_params import CONVERGENCE_TOL, MISSIONS, RESIDUAL_TRANSIENT_END, SearchRescueConfig

@@ -4,7 +4,7 @@ Every constant of the example is named here, once, with its meaning; the
 model in :mod:`._search_rescue` never writes a number inline.
 
 Two places where the paper's formulas and its reported numbers disagree
-(PAPER-NOTES section 4), each selectable:
+(docs/paper_example.md), each selectable:
 
 ``reference_reading``
     The paper typesets the Lissajous reference as ``6 sin(t / 2π)``,

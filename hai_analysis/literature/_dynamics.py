@@ -150,7 +150,7 @@ def feedforward_swarm(n_agents: int = 4, k_p=4.0, amplitude=6.0, omega_1=1.0, om
     dynamics, e.g. an internal model based controller"; the feedforward of
     ``c'(t)`` is the toolkit's such controller.  The Lissajous frequencies
     default to the toolkit's "frequency" reading of the paper's ``t / 2 pi``
-    (PAPER-NOTES section 4; the typeset reading is ``w_1 = 1 / 2 pi``, ``w_2 = 0.1 / 2 pi``).
+    (docs/paper_example.md; the typeset reading is ``w_1 = 1 / 2 pi``, ``w_2 = 0.1 / 2 pi``).
 
     Parameters
     ----------

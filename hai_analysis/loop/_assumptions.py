@@ -1,6 +1,6 @@
 """Checker of the paper's Assumptions 1–6 for a compiled closed loop.
 
-Two readings (PAPER-NOTES 2.2):
+Two readings (docs/model.md, assumption checker):
 
 * **hybrid basic conditions** (Goebel–Sanfelice–Teel), the reading that
   makes the theory work and the one that decides ``holds``/``fails``:
@@ -250,7 +250,7 @@ def check_assumptions(loop: ClosedLoop, points=None, *, params=None, t: float = 
         if num in (1, 3):
             res.append(AssumptionResult(num, block, "flow and jump sets closed", "basic conditions", CheckStatus.HOLDS,
                                         "C_i = {eta<=tau} ∪ {V>=W}, D_i = {eta>=tau} ∩ {V<=W} with continuous V, W, "
-                                        "eta (time-regularised sets of PAPER-NOTES 2.1; the typeset sets are not closed)"))
+                                        "eta (time-regularised sets of docs/model.md, flow and jump sets; the typeset sets are not closed)"))
         for name in conts:
             res.append(_continuity(num, block, name, maps[name][0]))
         for name in jumps:

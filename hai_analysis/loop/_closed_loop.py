@@ -48,7 +48,7 @@ from ..blocks import (
     SystemDynamics,
     TriggerRule,
 )
-from ..blocks._freeze import as_column, empty, freeze
+from ..blocks import as_column, empty, freeze
 from ..simulate import HybridSystem, JumpComponent
 from ._samplers import Sampler, SamplerSet
 

@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from .._errors import ModelDefinitionError, ModelDimensionError
-from ..blocks._freeze import empty, freeze
+from ..blocks import empty, freeze
 from ._closed_loop import ClosedLoop
 
 #: Newton tolerance, iteration limit and accepted residual of the operating-point search.

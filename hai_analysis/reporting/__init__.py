@@ -27,6 +27,7 @@ from ._paper_runs import (
     commander_equilibrium,
     run_paper_missions,
 )
+from ._run_summary import atomic_write_text, run_figures, run_summary
 
 __all__ = [
     "FIGURE_FILES",
@@ -48,5 +49,5 @@ __all__ = [
     "ReadingRun",
     "RunKey",
     "commander_equilibrium",
-    "run_paper_missions",
+    "run_paper_missions", "atomic_write_text", "run_figures", "run_summary",
 ]

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..library._search_rescue_params import CONVERGENCE_TOL  # noqa: F401 - re-exported
+from ..library import CONVERGENCE_TOL  # noqa: F401 - re-exported
 from ._paper_runs import PaperRuns, RunKey
 
 __all__ = ["MissionResult", "ResidualBand", "PAPER_NUMBERS", "CONVERGENCE_TOL", "SETTLE_WINDOW",

@@ -12,11 +12,11 @@ time is not integrated but propagated exactly by matrix exponentials
 :func:`simulate_batch` advances many missions together.
 """
 
-from ._batch import simulate_batch
 from ._settings import SimulationSettings
-from ._simulator import Simulator, simulate
+from ._simulator import Simulator, simulate, simulate_batch
 from ._system import HybridSystem, JumpComponent
 from ._trajectory import HybridTrajectory, TerminationCause
+from ._settings import DEFAULT_MAX_STEP
 
 __all__ = [
     "HybridSystem",
@@ -26,5 +26,5 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "HybridTrajectory",
-    "TerminationCause",
+    "TerminationCause", "DEFAULT_MAX_STEP",
 ]

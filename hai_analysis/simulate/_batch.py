@@ -31,12 +31,9 @@ import numpy as np
 from .._errors import ParameterError
 from ._fastcall import FastCall
 from ._mission import Mission as _Mission, Stop as _Stop
-from ._settings import SimulationSettings
-from ._simulator import Simulator
-from ._system import HybridSystem
 from ._trajectory import HybridTrajectory
 
-__all__ = ["BATCH_BLOCK", "run_batch", "simulate_batch"]
+__all__ = ["BATCH_BLOCK", "run_batch"]
 
 #: Most missions integrated by one mapped call.
 BATCH_BLOCK = 64
@@ -53,7 +50,7 @@ def _blocks(ready: list, limit: int = BATCH_BLOCK) -> list[list]:
     return [ready[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _chunk_call(sim: Simulator, size: int, threads: int) -> FastCall:
+def _chunk_call(sim, size: int, threads: int) -> FastCall:
     """This thread's zero-copy call of the chunk integrator mapped over ``size`` missions."""
     cache = getattr(sim._local, "batch", None)
     if cache is None:
@@ -77,7 +74,7 @@ def _param_list(params: ParamSpec | Sequence[ParamSpec] | np.ndarray, n: int) ->
     return items
 
 
-def _chunk_block(sim: Simulator, block: list[tuple[_Mission, float]], threads: int) -> list[tuple]:
+def _chunk_block(sim, block: list[tuple[_Mission, float]], threads: int) -> list[tuple]:
     """The screened chunks of ``block`` (missions and chunk lengths): one mapped integration, batched screens."""
     c, n_x = sim._c, sim.system.n_x
     n_grid, size = c.grid.size, len(block)
@@ -104,7 +101,7 @@ def _chunk_block(sim: Simulator, block: list[tuple[_Mission, float]], threads: i
 
 
 def run_batch(
-    sim: Simulator,
+    sim,
     x0s: Sequence[Sequence[float]] | np.ndarray,
     t_span: float | Sequence[float],
     *,
@@ -143,54 +140,3 @@ def run_batch(
                     m.cause, m.detail, m.stopped = stop.cause, stop.detail, True
         active = [m for m, _ in ready if not m.stopped]
     return [sim._finish(m, throw) for m in missions]
-
-
-def simulate_batch(
-    system: HybridSystem,
-    x0s: Sequence[Sequence[float]] | np.ndarray,
-    t_span: float | Sequence[float],
-    *,
-    params: ParamSpec | Sequence[ParamSpec] | np.ndarray = None,
-    settings: SimulationSettings | None = None,
-    threads: int | None = None,
-    throw: bool = False,
-) -> list[HybridTrajectory]:
-    """Simulate many missions of one hybrid system together.
-
-    Each member gives the arc that :func:`~hai_analysis.simulate.simulate`
-    gives for it alone (same event times and states), at a fraction of the
-    cost: the chunks of all missions are integrated by one mapped, threaded
-    call per round (see the module).
-
-    Parameters
-    ----------
-    system : HybridSystem
-        The hybrid system ``(C, f, D, g)``.
-    x0s : array_like, shape (B, n_x)
-        One initial state per mission.
-    t_span : float or (float, float)
-        ``(t0, tf)``, or ``tf`` with ``t0 = 0``, shared by every mission.
-    params : dict, array_like or sequence of them, optional
-        One entry per mission (``{name: value}`` overrides, a full vector,
-        or ``None`` for the defaults), a 2-D array ``(B, n_p)``, or a single
-        dict / 1-D vector shared by all.
-    settings : SimulationSettings, optional
-        Numerical settings; default ``SimulationSettings()``.
-    threads : int, optional
-        Threads of the mapped calls; default :data:`DEFAULT_THREADS`, at
-        most the CPU count.
-    throw : bool, default False
-        Raise :class:`~hai_analysis.SimulationError` for the first mission
-        (in input order) that did not reach the end of the time span.
-
-    Returns
-    -------
-    list of HybridTrajectory
-        In the order of ``x0s``.
-
-    Examples
-    --------
-    >>> trajs = simulate_batch(ball, [[1.0, 0.0], [2.0, 0.0]], 3.0)   # doctest: +SKIP
-    >>> [t.n_jumps for t in trajs]                                      # doctest: +SKIP
-    """
-    return run_batch(Simulator(system, settings), x0s, t_span, params=params, threads=threads, throw=throw)

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .._errors import ParameterError
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ._trajectory import HybridTrajectory
 
 __all__ = ["plot_arc", "plot_samples"]
 
@@ -34,7 +31,7 @@ def _broken_at_jumps(t: np.ndarray, j: np.ndarray, v: np.ndarray) -> tuple[np.nd
     return np.insert(t, cut, np.nan), np.insert(v.astype(float), cut, np.nan)
 
 
-def plot_arc(traj: "HybridTrajectory", names: Any, ax: Any) -> list[Any]:
+def plot_arc(traj: Any, names: Any, ax: Any) -> list[Any]:
     """Implementation of :meth:`HybridTrajectory.plot`."""
     import matplotlib.pyplot as plt
 
@@ -61,7 +58,7 @@ def plot_arc(traj: "HybridTrajectory", names: Any, ax: Any) -> list[Any]:
     return lines
 
 
-def plot_samples(traj: "HybridTrajectory", ax: Any) -> list[Any]:
+def plot_samples(traj: Any, ax: Any) -> list[Any]:
     """Implementation of :meth:`HybridTrajectory.plot_samples`."""
     import matplotlib.pyplot as plt
 

@@ -33,6 +33,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .._errors import ParameterError, SimulationError
+from ._batch import ParamSpec, run_batch
 from ._compiled import CompiledSystem, compiled_for
 from ._exact import EXACT_AUTO_MAX_DIMENSION, ExactFlow
 from ._events import TIME_ULPS, EventCalls, locate_dense, locate_reintegrate
@@ -44,7 +45,7 @@ from ._settings import SimulationSettings
 from ._system import HybridSystem
 from ._trajectory import HybridTrajectory, TerminationCause
 
-__all__ = ["Simulator", "simulate"]
+__all__ = ["Simulator", "simulate", "simulate_batch"]
 
 #: Where the flow leaves C, D is looked for this many event_tol further on.
 _EXIT_PROBE = 4
@@ -386,9 +387,7 @@ class Simulator:
         threads: int | None = None,
         throw: bool = False,
     ) -> list[HybridTrajectory]:
-        """Simulate many missions together; see :func:`~hai_analysis.simulate.simulate_batch`."""
-        from ._batch import run_batch
-
+        """Simulate many missions together; see :func:`simulate_batch`."""
         return run_batch(self, x0s, t_span, params=params, threads=threads, throw=throw)
 
     def _finish(self, m: _Mission, throw: bool) -> HybridTrajectory:
@@ -474,3 +473,54 @@ def simulate(
     True
     """
     return Simulator(system, settings).run(x0, t_span, params=params, throw=throw)
+
+
+def simulate_batch(
+    system: HybridSystem,
+    x0s: Sequence[Sequence[float]] | np.ndarray,
+    t_span: float | Sequence[float],
+    *,
+    params: ParamSpec | Sequence[ParamSpec] | np.ndarray = None,
+    settings: SimulationSettings | None = None,
+    threads: int | None = None,
+    throw: bool = False,
+) -> list[HybridTrajectory]:
+    """Simulate many missions of one hybrid system together.
+
+    Each member gives the arc that :func:`~hai_analysis.simulate.simulate`
+    gives for it alone (same event times and states), at a fraction of the
+    cost: the chunks of all missions are integrated by one mapped, threaded
+    call per round (see the module).
+
+    Parameters
+    ----------
+    system : HybridSystem
+        The hybrid system ``(C, f, D, g)``.
+    x0s : array_like, shape (B, n_x)
+        One initial state per mission.
+    t_span : float or (float, float)
+        ``(t0, tf)``, or ``tf`` with ``t0 = 0``, shared by every mission.
+    params : dict, array_like or sequence of them, optional
+        One entry per mission (``{name: value}`` overrides, a full vector,
+        or ``None`` for the defaults), a 2-D array ``(B, n_p)``, or a single
+        dict / 1-D vector shared by all.
+    settings : SimulationSettings, optional
+        Numerical settings; default ``SimulationSettings()``.
+    threads : int, optional
+        Threads of the mapped calls; default :data:`DEFAULT_THREADS`, at
+        most the CPU count.
+    throw : bool, default False
+        Raise :class:`~hai_analysis.SimulationError` for the first mission
+        (in input order) that did not reach the end of the time span.
+
+    Returns
+    -------
+    list of HybridTrajectory
+        In the order of ``x0s``.
+
+    Examples
+    --------
+    >>> trajs = simulate_batch(ball, [[1.0, 0.0], [2.0, 0.0]], 3.0)   # doctest: +SKIP
+    >>> [t.n_jumps for t in trajs]                                      # doctest: +SKIP
+    """
+    return run_batch(Simulator(system, settings), x0s, t_span, params=params, threads=threads, throw=throw)

@@ -29,6 +29,11 @@ from ._sweep_plots import plot_convergence, plot_samples_saved
 from ._sweep_result import SweepResult
 from ._sweep_runs import COLUMNS, TAU_COLUMNS, settle_time
 from ._sweep_spec import DISTRIBUTIONS, Distribution, SweepSpec, SweepSpecError
+from ._outdir import EXIT_INTERRUPTED, folder_lock, remove_if_empty, remove_parts
+from ._sweep import parts_dir_of
+from ._sweep_runs import chunk_plan
+from ._arc_parts import ARC_BATCH
+from ._cert_validation import VALIDATION_HORIZON
 
 __all__ = [
     "PATTERNS",
@@ -63,5 +68,5 @@ __all__ = [
     "DISTRIBUTIONS",
     "Distribution",
     "SweepSpec",
-    "SweepSpecError",
+    "SweepSpecError", "EXIT_INTERRUPTED", "folder_lock", "remove_if_empty", "remove_parts", "parts_dir_of", "chunk_plan", "ARC_BATCH", "VALIDATION_HORIZON",
 ]

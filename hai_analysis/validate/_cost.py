@@ -148,7 +148,7 @@ def sweep_cost(spec, *, tasks: int, runs: int, resumed: int, workers: int | None
     """
     from ..library import resolve_model
     from ..loop import SAMPLERS
-    from ..simulate._settings import DEFAULT_MAX_STEP
+    from ..simulate import DEFAULT_MAX_STEP
 
     _builtin, _, loop, overrides = resolve_model(spec.model, spec.settings)
     present = loop.samplers.names

@@ -62,7 +62,7 @@ def _psi(gamma: float, L: float, tau: float):
 def _lyapunov(cert):
     """``U(x, e, eta)`` vectorised, the sandwich constant, the certified rate and the lag of the rate bound."""
     if cert.method == "lifted":
-        from ..certify._lifted_coords import LiftedCoordinates
+        from ..certify import LiftedCoordinates
 
         Pb = np.asarray(cert.lyapunov["P"], float)
         coords = LiftedCoordinates.from_constants(cert.constants, Pb.shape[0])

@@ -307,7 +307,7 @@ class SweepSpec:
         from ..library import MODELS, resolve_model
         from ..simulate import SimulationSettings
 
-        from ..library._file_models import is_model_file
+        from ..library import is_model_file
 
         if self.model not in MODELS and not is_model_file(self.model):
             raise _fail("model.name", f"unknown model {self.model!r}",

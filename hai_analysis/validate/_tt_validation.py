@@ -22,7 +22,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from ..certify import CertifySettings, problem_blocks
-from ..certify._tt_lyapunov import TwoTimerLyapunov
+from ..certify import TwoTimerLyapunov
 from ..simulate import SimulationSettings, Simulator
 from ._cert_loops import CertificateContext, periodic_rules
 from ._cert_validation import VALIDATION_HORIZON, VALIDATION_MAX_STEP, run_arcs

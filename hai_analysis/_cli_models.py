@@ -1,0 +1,49 @@
+"""What MODEL names on the command line (a built-in model, a model file, a linear loop file), shared by commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+__all__ = ["not_a_loop_file_certificate", "is_file_model", "is_model_file", "linear", "rebuilt"]
+
+
+def not_a_loop_file_certificate(cert_path, cert, model) -> None:
+    """Refuse a linear loop file given as MODEL for a certificate that is not of a loop (built-in, model file)."""
+    if hasattr(cert, "loop"):
+        return
+    named = (cert.model or {}).get("name") if getattr(cert, "model", None) else None
+    kind = getattr(cert, "kind", "") or "unknown kind"
+    raise click.UsageError(f"{cert_path} is a certificate of the model {named!r} ({kind}), not of a linear loop "
+                           f"file such as {model}. Fix: give {named!r} (or its model file) as MODEL, or leave "
+                           "MODEL out (the model is rebuilt from the certificate)")
+
+
+def is_file_model(model: str) -> bool:
+    """A linear loop given as data (A, B, K); a model file (a TOML with a [model] table) is not one."""
+    return Path(model).suffix.lower() in (".json", ".toml") and not is_model_file(model)
+
+
+def is_model_file(model) -> bool:
+    """A model file (a TOML with a [model] table) was given."""
+    from .library import is_model_file as _is_model_file
+
+    return model is not None and _is_model_file(model)
+
+
+def linear(model: str):
+    """The linear loop of the loop file ``model`` (a usage error when it does not exist)."""
+    from .certify import LinearLoop
+
+    if not Path(model).is_file():
+        raise click.UsageError(f"model file {model!r} does not exist")
+    return LinearLoop.from_file(model)
+
+
+def rebuilt(cert, model_file):
+    """``(loop, problem)`` of a certificate of a model file, from that file."""
+    from .library import rebuild
+
+    _spec, loop, problem = rebuild(cert.model, mode=getattr(cert, "mode", "design"), model_file=model_file)
+    return loop, problem

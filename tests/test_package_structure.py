@@ -1,0 +1,163 @@
+"""Issue 22: the package's structure, read from its source (no import is executed).
+
+* No import cycles: the graph of every import in the package (module level and inside functions, where
+  most of ours are lazy) has no strongly connected component of more than one module.
+* No private imports across packages: a module of one sub-package (``hai_analysis.certify``, ``validate``,
+  ...) or of the top level never imports a private module (``_name``) of another sub-package; what another
+  package needs is public API of its own package.  (The top level's shared private modules, ``_errors``,
+  ``_input``, ``_atomic``, ..., are the parent's and every sub-package may use them.)
+* The claims kernel: margins are recomputed only by ``hai_analysis.certify.core`` (``margin_of`` is named
+  nowhere else), and outside it no cvxpy semidefinite constraint is written by hand except the named search
+  bounds below; the SDPs assembled for Clarabel directly (candidate generators in normalised coordinates,
+  whose every claim is rechecked through the kernel) are the modules listed, and the list may only shrink.
+"""
+
+import ast
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parent.parent / "hai_analysis"
+#: Modules that assemble an SDP for Clarabel directly (svec cones), not from the claims list.
+DIRECT_CLARABEL = {"hai_analysis.certify._tight_sdp", "hai_analysis.certify._lifted_sdp"}
+#: cvxpy matrix-inequality constraints outside the kernel that are search bounds, not claims.
+SEARCH_BOUNDS = {("hai_analysis.certify._lmi", "P << P_MAX * np.eye(n)")}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for p in PKG.rglob("*.py"):
+        parts = list(p.relative_to(PKG.parent).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = p
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    is_pkg = path.name == "__init__.py"
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = name.split(".") if is_pkg else name.split(".")[:-1]
+                base = base[:len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            for alias in node.names:
+                full = f"{target}.{alias.name}"
+                if full in MODULES:
+                    out.add(full)
+                elif target in MODULES:
+                    out.add(target)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names if a.name in MODULES)
+    out.discard(name)
+    return out
+
+
+GRAPH = {m: _imports(m, p) for m, p in MODULES.items()}
+
+
+def _cycles() -> list[list[str]]:
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in GRAPH[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in GRAPH:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def _package(name: str) -> str:
+    """The sub-package a module belongs to ('' for the top level's own modules)."""
+    parts = name.split(".")
+    if len(parts) == 1:
+        return ""
+    if len(parts) == 2:
+        return parts[1] if MODULES[name].name == "__init__.py" else ""
+    return parts[1]
+
+
+def test_no_import_cycles():
+    assert _cycles() == []
+
+
+def test_no_private_imports_across_packages():
+    bad = []
+    for src, targets in GRAPH.items():
+        for t in targets:
+            private = any(part.startswith("_") for part in t.split(".")[2:])
+            if private and _package(t) and _package(t) != _package(src):
+                bad.append(f"{src} -> {t}")
+    assert bad == []
+
+
+def test_the_graph_is_read():
+    # the checks above would pass on an empty graph: make sure they see the package's real imports
+    assert len(MODULES) > 150
+    assert "hai_analysis.certify.core" in GRAPH["hai_analysis.certify._two_block"]
+    assert "hai_analysis.certify._two_block" in GRAPH["hai_analysis.certify._verify_general"]
+
+
+def _names(path: Path) -> set[str]:
+    return {n.id for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Name)} | {
+        n.attr for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Attribute)}
+
+
+def test_margins_are_recomputed_only_by_the_kernel():
+    users = sorted(m for m, p in MODULES.items() if "margin_of" in _names(p) and not m.startswith(
+        "hai_analysis.certify.core"))
+    assert users == []
+
+
+def _shift_operations(m: str, path: Path) -> set[tuple[str, str]]:
+    """Every ``a >> b`` / ``a << b`` of a module whose operands are not integers (bit shifts are)."""
+    src = path.read_text()
+    out = set()
+    for node in ast.walk(ast.parse(src)):
+        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.RShift, ast.LShift)):
+            text = ast.get_source_segment(src, node)
+            if not any(isinstance(x, ast.Constant) and isinstance(x.value, int) for x in (node.left, node.right)):
+                out.add((m, text))
+    return out
+
+
+#: Integer bit shifts written with names on both sides (exact integer arithmetic, event codes).
+BIT_SHIFT_MODULES = {"hai_analysis.certify.core._exact", "hai_analysis.simulate._exact", "hai_analysis.simulate._timers",
+                     "hai_analysis.simulate._screen"}
+
+
+def test_matrix_inequality_constraints_are_built_from_claims():
+    found = set()
+    for m, p in MODULES.items():
+        if not m.startswith("hai_analysis.certify.core") and m not in BIT_SHIFT_MODULES:
+            found |= _shift_operations(m, p)
+    assert found - SEARCH_BOUNDS == set()
+    assert SEARCH_BOUNDS <= found           # the detection sees a real constraint
+    direct = {m for m, p in MODULES.items() if "clarabel.PSDTriangleConeT" in p.read_text()}
+    assert direct <= DIRECT_CLARABEL | {"hai_analysis.certify._clarabel"}, direct - DIRECT_CLARABEL
+    assert DIRECT_CLARABEL <= direct
