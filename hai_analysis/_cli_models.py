@@ -14,7 +14,7 @@ def not_a_loop_file_certificate(cert_path, cert, model) -> None:
     if hasattr(cert, "loop"):
         return
     named = (cert.model or {}).get("name") if getattr(cert, "model", None) else None
-    kind = getattr(cert, "kind", "") or "unknown kind"
+    kind = cert.kind or "unknown kind"
     raise click.UsageError(f"{cert_path} is a certificate of the model {named!r} ({kind}), not of a linear loop "
                            f"file such as {model}. Fix: give {named!r} (or its model file) as MODEL, or leave "
                            "MODEL out (the model is rebuilt from the certificate)")
@@ -45,5 +45,5 @@ def rebuilt(cert, model_file):
     """``(loop, problem)`` of a certificate of a model file, from that file."""
     from .library import rebuild
 
-    _spec, loop, problem = rebuild(cert.model, mode=getattr(cert, "mode", "design"), model_file=model_file)
+    _spec, loop, problem = rebuild(cert.model, mode=cert.mode, model_file=model_file)
     return loop, problem

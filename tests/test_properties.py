@@ -347,7 +347,7 @@ def test_edited_certificate_is_refused_cleanly_or_loads(tmp_path_factory, case):
 def test_deleting_a_required_key_names_it(name, tmp_path):
     base = _BASES[_EDIT_BASES[name]]
     for key in base:
-        if key == "model" and "kind" not in base:              # optional in a linear certificate
+        if key in ("model", "kind") and "method" in base:      # optional in a linear certificate
             continue
         data = {k: v for k, v in base.items() if k != key}
         path = tmp_path / f"{key}.json"

@@ -34,7 +34,7 @@ from ._linearise import Reduction, linearise, manifold_defect
 from ._interval import deviation_norm_bound, enclose, jacobian_enclosure
 from ._pipeline import certify
 from ._verify_general import verify_certificate
-from ._files import CERTIFICATE_KINDS, load_certificate
+from ._kinds import CERTIFICATE_KINDS, KINDS, CertificateKind, load_certificate, register_kind
 from ._two_timer import TwoTimerLMI, TwoTimerSystem
 from ._tt_certificate import TwoTimerCertificate
 from ._tt_lyapunov import TwoTimerLyapunov
@@ -55,7 +55,7 @@ __all__ = [
     "SmallGainCertificate", "LinearBlock", "UncertainInput", "best_block", "small_gain", "solve_block",
     "BlockContext", "BlockCoordinates", "BlockData", "CertificationProblem", "CertifySettings", "certify",
     "deviation_norm_bound", "enclose", "jacobian_enclosure", "verify_certificate",
-    "CERTIFICATE_KINDS", "load_certificate", "equilibrium_of", "dense_blocks", "problem_blocks", "BlockLyapunov",
+    "CERTIFICATE_KINDS", "KINDS", "CertificateKind", "register_kind", "load_certificate", "equilibrium_of", "dense_blocks", "problem_blocks", "BlockLyapunov",
     "CertificateLyapunov", "linear_loop_from", "linear_loop_of", "Reduction", "linearise", "manifold_defect",
     "TwoTimerLMI", "TwoTimerSystem", "TwoTimerCertificate", "TwoTimerLyapunov", "certify_two_timer",
     "verify_two_timer", "certify_auto", "rescale_blocks", "LiftedCoordinates", "TIGHT_FULL_GRID_MAX_ROWS", "TIGHT_MAX_ROWS", "default_segments", "reduced_rows", "NumericalError",

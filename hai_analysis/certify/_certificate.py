@@ -9,6 +9,7 @@ from pathlib import Path
 from .._errors import CertificateError
 from .._input import is_number
 from ._json_file import check_keys, load_json, save_json
+from ._schema import check_schema, schema_path
 from .core._status import CertificateStatus, Margin
 
 __all__ = ["Certificate", "FORMAT_VERSION", "SCHEMA_PATH", "REQUIRED_KEYS"]
@@ -16,7 +17,8 @@ __all__ = ["Certificate", "FORMAT_VERSION", "SCHEMA_PATH", "REQUIRED_KEYS"]
 #: Version of the JSON format written by :meth:`Certificate.save`.
 FORMAT_VERSION = "1.0"
 #: JSON Schema of the format.
-SCHEMA_PATH = Path(__file__).resolve().parent.parent / "schemas" / "certificate.schema.json"
+LINEAR_SCHEMA = "certificate.schema.json"
+SCHEMA_PATH = schema_path(LINEAR_SCHEMA)
 REQUIRED_KEYS = ("format_version", "method", "status", "reason", "loop", "fingerprint", "tau_star",
                  "tau_periodic_exact", "constants", "lyapunov", "margins", "solver", "timings")
 METHODS = ("closed-form", "tight", "lifted")
@@ -85,6 +87,11 @@ class Certificate:
         return f"linear-{self.method}"
 
     @property
+    def mode(self) -> str:
+        """Always ``"design"``: a linear certificate searches its tau (the protocol's ``mode``)."""
+        return "design"
+
+    @property
     def taus(self) -> dict[str, float | None]:
         """Certified tau by sampler name (one sampler, ``"plant"``)."""
         return {"plant": self.tau_star}
@@ -103,18 +110,24 @@ class Certificate:
         d = asdict(self)
         d["status"] = self.status.value
         d["margins"] = [m.to_dict() for m in self.margins]
+        d["kind"] = self.kind
         if d["model"] is None:
             del d["model"]
         return d
 
     @classmethod
     def from_dict(cls, data: dict) -> "Certificate":
-        """Validate format version and required keys, then build (clear :class:`CertificateError`)."""
-        check_keys(data, REQUIRED_KEYS, FORMAT_VERSION, optional=("model",))
+        """Validate format version, required keys and the JSON schema, then build (clear :class:`CertificateError`)."""
+        check_keys(data, REQUIRED_KEYS, FORMAT_VERSION, optional=("model", "kind"))
         if "model" in data and not (isinstance(data["model"], dict) and isinstance(data["model"].get("name"), str)):
             raise CertificateError("'model' must be an object with the model's 'name'")
         if data["method"] not in METHODS:
             raise CertificateError(f"method must be one of {METHODS}; got {data['method']!r}")
+        check_schema(data, LINEAR_SCHEMA)
+        if "kind" in data and data["kind"] != f"linear-{data['method']}":
+            raise CertificateError(f"kind {data['kind']!r:.60} disagrees with method {data['method']!r} (a "
+                                   f"{data['method']} certificate is of kind 'linear-{data['method']}'); the file was "
+                                   "relabelled: re-create it with `hai-analysis certify --out`")
         try:
             status = CertificateStatus(data["status"])
         except ValueError:

@@ -23,12 +23,14 @@ import numpy as np
 
 from .._errors import CertificateError
 from ._json_file import check_keys, load_json, save_json
+from ._schema import check_schema
 from .core._status import CertificateStatus, Margin
 
-__all__ = ["SmallGainCertificate", "SG_FORMAT_VERSION", "SG_KIND", "SG_REQUIRED_KEYS"]
+__all__ = ["SmallGainCertificate", "SG_FORMAT_VERSION", "SG_KIND", "SG_REQUIRED_KEYS", "SG_SCHEMA"]
 
 SG_FORMAT_VERSION = "2.0"
 SG_KIND = "two-block-small-gain"
+SG_SCHEMA = "small-gain.schema.json"
 SG_REQUIRED_KEYS = ("format_version", "kind", "status", "reason", "model", "fingerprint", "operating_point", "mode",
                     "region", "taus", "blocks", "reduction", "small_gain", "front", "extras", "witness", "margins",
                     "settings", "solver", "timings")
@@ -89,8 +91,9 @@ def _check_certified_structure(data: dict) -> None:
         raise CertificateError("'taus' must give a positive number for samplers 'plant' and 'commander'")
 
 
-def read_head(data, kind: str, required, version: str) -> tuple[CertificateStatus, tuple[Margin, ...]]:
-    """Kind, format version and keys of a two-sampler certificate file, then its status, margins and model.
+def read_head(data, kind: str, required, version: str, schema: str) -> tuple[CertificateStatus, tuple[Margin, ...]]:
+    """Kind, format version, keys and JSON schema of a two-sampler certificate file, then its status, margins
+    and model.
 
     Raises
     ------
@@ -100,6 +103,7 @@ def read_head(data, kind: str, required, version: str) -> tuple[CertificateStatu
     if not isinstance(data, dict) or data.get("kind") != kind:
         raise CertificateError(f"kind {data.get('kind') if isinstance(data, dict) else None!r} is not {kind!r}")
     check_keys(data, required, version, optional=OPTIONAL_KEYS)
+    check_schema(data, schema)
     try:
         status = CertificateStatus(data["status"])
         margins = tuple(Margin(str(m["name"]), float(m["value"]), float(m["required"])) for m in data["margins"])
@@ -289,7 +293,7 @@ class SmallGainCertificate(TwoSamplerFile):
     @classmethod
     def from_dict(cls, data: dict) -> "SmallGainCertificate":
         """Validate format version, kind and keys (clear :class:`CertificateError`), then build."""
-        status, margins = read_head(data, SG_KIND, SG_REQUIRED_KEYS, SG_FORMAT_VERSION)
+        status, margins = read_head(data, SG_KIND, SG_REQUIRED_KEYS, SG_FORMAT_VERSION, SG_SCHEMA)
         if status is CertificateStatus.CERTIFIED:
             _check_certified_structure(data)
         kw = {k: data[k] for k in SG_REQUIRED_KEYS if k not in ("status", "margins")}

@@ -20,10 +20,11 @@ from ._sg_certificate import OPTIONAL_KEYS, TwoSamplerFile, _number, _plain, rea
 from .core._status import CertificateStatus, Margin
 from ._two_timer import TwoTimerSystem
 
-__all__ = ["TwoTimerCertificate", "TT_KIND", "TT_FORMAT_VERSION", "TT_REQUIRED_KEYS"]
+__all__ = ["TwoTimerCertificate", "TT_KIND", "TT_FORMAT_VERSION", "TT_REQUIRED_KEYS", "TT_SCHEMA"]
 
 TT_FORMAT_VERSION = "1.0"
 TT_KIND = "two-timer"
+TT_SCHEMA = "two-timer.schema.json"
 TT_REQUIRED_KEYS = ("format_version", "kind", "status", "reason", "model", "fingerprint", "operating_point", "mode",
                     "region", "taus", "system", "coordinates", "timers", "segments", "P", "lambda", "decay_rate",
                     "reduction", "front", "extras", "witness", "margins", "settings", "solver", "timings")
@@ -170,7 +171,7 @@ class TwoTimerCertificate(TwoSamplerFile):
     @classmethod
     def from_dict(cls, data: dict) -> "TwoTimerCertificate":
         """Validate format version, kind and keys (clear :class:`CertificateError`), then build."""
-        status, margins = read_head(data, TT_KIND, TT_REQUIRED_KEYS, TT_FORMAT_VERSION)
+        status, margins = read_head(data, TT_KIND, TT_REQUIRED_KEYS, TT_FORMAT_VERSION, TT_SCHEMA)
         if status is CertificateStatus.CERTIFIED:
             _check_certified(data)
         kw = {k: data[k] for k in TT_REQUIRED_KEYS if k not in ("status", "margins", "lambda")}

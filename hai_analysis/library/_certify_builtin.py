@@ -125,7 +125,7 @@ def verify_builtin(cert, *, seed: int = 0, model_file=None):
 
     record = getattr(cert, "model", None) or {}
     try:
-        _spec, loop, problem = rebuild(record, mode=getattr(cert, "mode", "design"), model_file=model_file)
+        _spec, loop, problem = rebuild(record, mode=cert.mode, model_file=model_file)
     except CertificateError as exc:
         return VerificationReport((Check("rebuild model", False, str(exc)),))
     return verify_certificate(cert, loop, problem, seed=seed)

@@ -30,7 +30,7 @@ def validation_parts(cert, resume_dir, *, runs: int, seed: int = 0, horizon: flo
     from ._arc_parts import ArcParts, parts_folder, validation_digest
     from ._cert_validation import VALIDATION_HORIZON
 
-    kind = getattr(cert, "kind", "")
+    kind = cert.kind
     horizon = (float(horizon or VALIDATION_HORIZON) if kind == "two-block-small-gain"
                else float(horizon) if kind == "two-timer" and horizon else None)     # two-timer: None = its default
     options = {"runs": int(runs), "seed": int(seed), "horizon": horizon,
@@ -75,13 +75,13 @@ def validate_any(cert, linear_loop=None, *, runs: int = 1000, seed: int = 0, hor
     if model_file is not None:
         from ..library import rebuild
 
-        _spec, loop, problem = rebuild(cert.model, mode=getattr(cert, "mode", "design"), model_file=model_file)
-    if getattr(cert, "kind", "") == "two-timer":
+        _spec, loop, problem = rebuild(cert.model, mode=cert.mode, model_file=model_file)
+    if cert.kind == "two-timer":
         from ._tt_validation import validate_two_timer
 
         return validate_two_timer(cert, loop, problem, runs=runs, seed=seed, horizon=horizon, progress=progress,
                                   parts=parts, announce=announce)
-    if getattr(cert, "kind", "") == "two-block-small-gain":
+    if cert.kind == "two-block-small-gain":
         return validate_certificate(cert, loop, problem, runs=runs, seed=seed, horizon=horizon or VALIDATION_HORIZON,
                                     progress=progress, parts=parts, announce=announce)
     if linear_loop is None:
