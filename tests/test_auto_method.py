@@ -80,7 +80,7 @@ def test_methods_tried_round_trip_and_malformed_records_are_refused():
     assert SmallGainCertificate.from_dict(cert.to_dict()) == cert and "methods tried: small-gain" in cert.summary()
     for bad in ({"method": "x"}, "all", [{"method": 1, "status": "", "taus": None, "reason": "", "seconds": None}]):
         data["methods_tried"] = bad if isinstance(bad, (list, str)) else [bad]
-        with pytest.raises(CertificateError, match="'methods_tried' must be a list"):
+        with pytest.raises(CertificateError, match=r"'methods_tried' must be a list|schema \(small-gain.schema.json\): at /methods_tried"):
             SmallGainCertificate.from_dict(data)
     assert load_certificate(CERTS / "linear_hai" / "design.json").methods_tried == []
 

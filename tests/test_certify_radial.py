@@ -163,15 +163,19 @@ def test_an_edited_scale_is_rejected(mean_certificate):
 
 
 def test_the_cli_option_selects_the_unit_coordinates(tmp_path):
-    """--option radial=unit reproduces the certificate of the unit coordinates (0.620 s), recorded as such."""
+    """--option radial=unit gives the certificate of the unit coordinates, recorded as such: their tau* is
+    0.620 s (legacy certificates), so 0.6 s is certified and 0.7 s is not, which the mean units certify
+    (1.018 s, test above).  Requested taus: two checks instead of the minute-long search."""
     from click.testing import CliRunner
 
     from hai_analysis.cli import main
 
     out = tmp_path / "unit.json"
-    res = CliRunner().invoke(main, ["certify", "search_and_rescue", "--option", "radial=unit", "--no-front",
-                                    "--quiet", "--out", str(out)])
+    args = ["certify", "search_and_rescue", "--option", "radial=unit", "--method", "small-gain", "--no-front", "--quiet"]
+    res = CliRunner().invoke(main, args + ["--tau", "0.6", "--out", str(out)])
     assert res.exit_code == 0, res.output
     cert = SmallGainCertificate.load(out)
     assert cert.model["options"]["radial"] == "unit" and "scale" not in cert.blocks["plant"]["coordinates"]
-    assert cert.taus["plant"] == pytest.approx(0.620, abs=2e-3)
+    assert cert.taus == {"plant": 0.6, "commander": 0.6}
+    res = CliRunner().invoke(main, args + ["--tau", "0.7"])
+    assert res.exit_code == 1 and "c_p c_c" in res.output, res.output

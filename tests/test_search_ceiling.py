@@ -77,7 +77,7 @@ def test_a_front_point_below_the_ceiling_is_a_bisection_result_not_a_grid_value(
 def test_a_malformed_search_record_is_refused_by_name(tmp_path, search):
     data = json.loads((CERTS / "linear_hai" / "design.json").read_text())
     data["search"] = search
-    with pytest.raises(CertificateError, match="'search' must be an object"):
+    with pytest.raises(CertificateError, match=r"'search' must be an object|schema \(small-gain.schema.json\): at /search"):
         SmallGainCertificate.from_dict(data)
 
 

@@ -59,10 +59,13 @@ from .core import (EXACT, FLOAT, SDP, Algebra, ExactMatrix, MatrixClaim, ScalarC
 
 __all__ = ["TwoTimerSystem", "TwoTimerSolution", "TwoTimerLMI", "triangles", "two_timer_margins",
            "two_timer_claims", "two_timer_proofs",
-           "TT_SEGMENTS"]
+           "TT_SEGMENTS", "TT_RETRY_SETTINGS"]
 
 #: Segments of the grid on each timer's ``[0, tau_i]``.
 TT_SEGMENTS = 6
+#: Clarabel settings of a two-timer solve: the two-sampler retry list without its last entry, which names the
+#: direct solver (faer) that Clarabel 0.11 already chooses by default, so it repeated the second attempt.
+TT_RETRY_SETTINGS: tuple[dict, ...] = BLOCK_RETRY_SETTINGS[:2]
 
 
 @dataclass(frozen=True)
@@ -309,15 +312,19 @@ class TwoTimerLMI:
         self._P, self._lam = P, lam
         self._problem = cp.Problem(cp.Minimize(0), cons)
 
-    def solve(self, tau_p: float, tau_c: float, a: float) -> TwoTimerSolution:
-        """Solve at ``(tau_p, tau_c)`` with decay rate ``a``; certified only if every recomputed margin holds."""
+    def solve(self, tau_p: float, tau_c: float, a: float,
+              retries: tuple[dict, ...] = TT_RETRY_SETTINGS) -> TwoTimerSolution:
+        """Solve at ``(tau_p, tau_c)`` with decay rate ``a``; certified only if every recomputed margin holds.
+
+        ``retries``: the Clarabel settings tried in turn while a solve ends in error or inaccurate
+        (:func:`~hai_analysis.certify.core.solve_problem`)."""
         if not (tau_p > 0 and tau_c > 0 and a > 0 and np.isfinite(tau_p + tau_c + a)):
             raise ParameterError(f"tau_p, tau_c and a must be positive and finite; got {tau_p!r}, {tau_c!r}, {a!r}")
         n_p, n_c = self.segments
         self._inv_hp.value, self._inv_hc.value, self._a.value = n_p / tau_p, n_c / tau_c, float(a)
         t0 = time.perf_counter()
         out = solve_problem(self._problem, f"two timers (tau_p={tau_p:.4g}, tau_c={tau_c:.4g}, a={a:.3g})",
-                            BLOCK_RETRY_SETTINGS)
+                            retries)
         elapsed = time.perf_counter() - t0
         if out.status is not CertificateStatus.CERTIFIED:
             return TwoTimerSolution(out.status, out.reason, tau_p, tau_c, a, solve_time=elapsed)

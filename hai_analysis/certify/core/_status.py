@@ -16,6 +16,10 @@ __all__ = ["CertificateStatus", "SolveOutcome", "solve_problem", "CVXPY_STATUS_T
 
 #: Solver used for every SDP of the certificate engine.
 SDP_SOLVER = "CLARABEL"
+#: Threads of every Clarabel solve.  One: on our SDPs (many small PSD cones) a second thread costs more CPU
+#: than it saves wall time (a 6x6 two-timer solve of linear_hai: 4.7 s CPU and wall with one thread, 7.3-7.8 s
+#: CPU and 5.4-6.0 s wall with two), and parallel test workers or Dask processes already use the cores.
+CLARABEL_THREADS = 1
 #: A recomputed LMI margin must exceed this, relative to ||M||_2 of the asserted matrix (no absolute floor:
 #: the test is invariant under scaling ``M -> c M``; eigvalsh's backward error is ~n eps ||M||, far below).
 LMI_SAFETY_REL = 1e-9
@@ -138,7 +142,7 @@ def _solve_once(problem: cp.Problem, block: str, settings: dict) -> SolveOutcome
     try:
         with warnings.catch_warnings():       # "may be inaccurate" is handled by the status table
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=SDP_SOLVER, **settings)
+            problem.solve(solver=SDP_SOLVER, **{"max_threads": CLARABEL_THREADS, **settings})
     except cp.error.SolverError as exc:
         return SolveOutcome(CertificateStatus.SOLVER_ERROR,
                             f"{block}: Clarabel raised SolverError ({exc}); possibly infeasible", None, 0.0)
