@@ -141,50 +141,55 @@ def register(main: click.Group) -> None:
         """Empirical stability boundary: the largest tau at which simulations still converge.
 
         Convergence is the model's criterion (its registry hook, else the distance to its operating point)."""
-        from ._atomic import atomic_write
+        from contextlib import ExitStack
+
+        from ._atomic import atomic_write, out_lock
         from .library import MODELS, parse_overrides, resolve_model
         from .validate import empirical_boundary, model_convergence
 
         files = ("boundary.csv", "boundary.png")
-        try:
-            _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau)
-            check_out_folder(out_dir, files)
-            check_not_another_run(out_dir, "boundary", force=force)
-            model = model if model is not None else next(iter(MODELS))
-            spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
-            chosen = list(missions) or list(spec.missions)
-            unknown = [m for m in chosen if m not in spec.missions]
-            if unknown:
-                raise click.UsageError(f"unknown mission(s) {unknown}; {model} has {', '.join(spec.missions)} "
-                                       "(names exactly as listed)")
-            if len(set(chosen)) != len(chosen):
-                raise click.UsageError(f"a mission is given twice in {chosen}; give each --mission once")
-            criterion = model_convergence(spec, loop, params)
-            with progress_bar("boundary", quiet, as_json, unit="run") as bar:
-                res = empirical_boundary(loop, chosen, sampler=sampler, params=params, tau_lo=tau_lo, tau_hi=tau_hi,
-                                         tol=tol, horizon=horizon, certified_tau=certified_tau,
-                                         initial_state=spec.initial_state, criterion=criterion, progress=bar)
-        except (HaiError, ValueError) as exc:
-            _fail(exc)
-        table = res.to_pandas()
-        import matplotlib
+        held = ExitStack()
+        with held:
+            try:
+                _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau)
+                check_out_folder(out_dir, files)
+                check_not_another_run(out_dir, "boundary", force=force)
+                held.enter_context(out_lock(out_dir))    # a second run writing --out is refused until this ends
+                model = model if model is not None else next(iter(MODELS))
+                spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
+                chosen = list(missions) or list(spec.missions)
+                unknown = [m for m in chosen if m not in spec.missions]
+                if unknown:
+                    raise click.UsageError(f"unknown mission(s) {unknown}; {model} has {', '.join(spec.missions)} "
+                                           "(names exactly as listed)")
+                if len(set(chosen)) != len(chosen):
+                    raise click.UsageError(f"a mission is given twice in {chosen}; give each --mission once")
+                criterion = model_convergence(spec, loop, params)
+                with progress_bar("boundary", quiet, as_json, unit="run") as bar:
+                    res = empirical_boundary(loop, chosen, sampler=sampler, params=params, tau_lo=tau_lo, tau_hi=tau_hi,
+                                             tol=tol, horizon=horizon, certified_tau=certified_tau,
+                                             initial_state=spec.initial_state, criterion=criterion, progress=bar)
+            except (HaiError, ValueError) as exc:
+                _fail(exc)
+            table = res.to_pandas()
+            import matplotlib
 
-        matplotlib.use("Agg", force=False)
-        fig = res.plot()["axes"].figure
-        try:
-            with staged_folder(out_dir, files) as stage:
-                atomic_write(stage / files[0], lambda fh: table.to_csv(fh, index=False), binary=False)
-                atomic_write(stage / files[1], lambda fh: fig.savefig(fh, format="png", dpi=120))
-        except HaiError as exc:
-            _fail(exc)
-        data = {"model": model, "sampler": sampler, "tau_parameters": list(res.tau_params), "missions": chosen,
-                "metric": res.metric, "threshold": res.threshold,
-                "tau": res.tau, "bracket": list(res.bracket), "monotone": res.monotone, "status": res.status,
-                "certified_tau": certified_tau, "conservatism_ratio": res.conservatism_ratio}
-        text = (f"{model}: empirical boundary tau = {res.tau} s (bracket {res.bracket}; varied "
-                f"{', '.join(res.tau_params)}); {res.status}"
-                + (f"; conservatism ratio tau_emp / tau* = {res.conservatism_ratio:.3g}" if certified_tau else ""))
-        click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+            matplotlib.use("Agg", force=False)
+            fig = res.plot()["axes"].figure
+            try:
+                with staged_folder(out_dir, files) as stage:
+                    atomic_write(stage / files[0], lambda fh: table.to_csv(fh, index=False), binary=False)
+                    atomic_write(stage / files[1], lambda fh: fig.savefig(fh, format="png", dpi=120))
+            except HaiError as exc:
+                _fail(exc)
+            data = {"model": model, "sampler": sampler, "tau_parameters": list(res.tau_params), "missions": chosen,
+                    "metric": res.metric, "threshold": res.threshold,
+                    "tau": res.tau, "bracket": list(res.bracket), "monotone": res.monotone, "status": res.status,
+                    "certified_tau": certified_tau, "conservatism_ratio": res.conservatism_ratio}
+            text = (f"{model}: empirical boundary tau = {res.tau} s (bracket {res.bracket}; varied "
+                    f"{', '.join(res.tau_params)}); {res.status}"
+                    + (f"; conservatism ratio tau_emp / tau* = {res.conservatism_ratio:.3g}" if certified_tau else ""))
+            click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
 
 
 #: Files ``validate --out`` writes (together: into a temporary folder beside --out, then moved).

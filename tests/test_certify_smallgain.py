@@ -37,5 +37,15 @@ def test_sandwich_detects_failure_at_large_radius():
 
 
 def test_bad_gains_raise():
-    with pytest.raises(ParameterError, match="slope a"):
-        LinearSmallGain(0.0, 1.0)
+    for a, b in ((-1.0, 1.0), (np.nan, 1.0), (np.inf, 1.0)):
+        with pytest.raises(ParameterError, match="slope a"):
+            LinearSmallGain(a, b)
+    with pytest.raises(ParameterError, match="slope b"):
+        LinearSmallGain(1.0, -0.5)
+
+
+def test_a_zero_commander_gain_takes_twice_the_plant_slope():
+    sg = LinearSmallGain(0.3, 0.0)          # chi_c = 0: chi_c^{-1} = inf, any slope above a works
+    assert sg.holds and sg.rho_slope == pytest.approx(0.6) and sg.U(0.0, 1.0) == pytest.approx(0.6)
+    assert LinearSmallGain(0.0, 0.0).rho_slope == 1.0
+    assert LinearSmallGain(3.0, 3.0).mean_slope == 1.0 and not LinearSmallGain(3.0, 3.0).holds

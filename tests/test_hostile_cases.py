@@ -147,6 +147,27 @@ def test_a_simulation_holds_the_lock_while_it_runs_and_removes_it(runner, tmp_pa
     assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["run"]
 
 
+def test_boundary_holds_the_lock_while_it_runs_and_removes_it(runner, tmp_path, monkeypatch):
+    """Like every writing command, boundary holds the lock of --out for the whole run (issue 22)."""
+    import importlib
+
+    pkg = importlib.import_module("hai_analysis.validate")
+    real = pkg.empirical_boundary
+    out = tmp_path / "b"
+    held = []
+
+    def spy(*args, **kwargs):
+        held.append(_atomic.lock_path(out).read_text().split()[0])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pkg, "empirical_boundary", spy)
+    res = runner.invoke(main, ["boundary", "--model", "tabuada2007", "--tau-hi", "1", "--tol", "0.25", "--quiet",
+                               "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert held == [str(os.getpid())]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b"] and (out / "boundary.csv").is_file()
+
+
 def test_the_lock_is_exclusive_between_processes_and_released_on_failure(tmp_path):
     out = tmp_path / "o"
     child = subprocess.Popen([sys.executable, "-c", "import sys; from hai_analysis._atomic import out_lock\n"

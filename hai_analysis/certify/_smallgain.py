@@ -37,8 +37,8 @@ class LinearSmallGain:
     def __post_init__(self) -> None:
         for name in ("a", "b"):
             v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ParameterError(f"gain slope {name} must be finite and > 0; got {v!r}")
+            if not (np.isfinite(v) and v >= 0):
+                raise ParameterError(f"gain slope {name} must be finite and >= 0; got {v!r}")
 
     @property
     def holds(self) -> bool:
@@ -46,13 +46,27 @@ class LinearSmallGain:
         return self.a * self.b < 1.0
 
     @property
-    def rho_slope(self) -> float:
-        """Slope of ``rho(s) = sqrt(a/b) s``, the geometric mean of ``chi_p`` and ``chi_c^{-1}`` (``2a`` if ``b = 0``)."""
-        if not self.holds:
-            raise ParameterError(f"no rho exists: a*b = {self.a * self.b:.6g} >= 1 (small-gain condition fails)")
-        if self.b <= 0:                       # chi_c = 0: chi_c^{-1} = inf, any slope above a works
+    def mean_slope(self) -> float:
+        """``sqrt(a/b)``, the geometric mean of the slopes of ``chi_p`` and ``chi_c^{-1}`` (``2a`` if ``b = 0``,
+        where ``chi_c^{-1} = inf`` and any slope above ``a`` works; 1 if both are 0), whether or not the
+        small-gain condition holds (the record of a negative outcome states it too)."""
+        if self.b <= 0:
             return float(2.0 * self.a) if self.a > 0 else 1.0
         return float(np.sqrt(self.a / self.b))
+
+    @property
+    def rho_slope(self) -> float:
+        """Slope of ``rho``: :attr:`mean_slope`, strictly between ``chi_p`` and ``chi_c^{-1}`` when the condition
+        holds.
+
+        Raises
+        ------
+        ParameterError
+            When ``a b >= 1``: no such ``rho`` exists.
+        """
+        if not self.holds:
+            raise ParameterError(f"no rho exists: a*b = {self.a * self.b:.6g} >= 1 (small-gain condition fails)")
+        return self.mean_slope
 
     def rho(self, s):
         """``rho(s)`` (linear)."""

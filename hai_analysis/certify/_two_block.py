@@ -48,6 +48,7 @@ from .._errors import ModelDimensionError, ParameterError
 from .core import (EXACT, FLOAT, SDP, Algebra, ExactMatrix, MatrixClaim, ScalarClaim, exact_proofs, float_margins,
                    sdp_constraints)
 from .core._status import BLOCK_RETRY_SETTINGS, CertificateStatus, Margin, attempts_note, solve_problem
+from ._smallgain import LinearSmallGain
 
 __all__ = ["UncertainInput", "LinearBlock", "BlockSolution", "solve_block", "best_block", "SmallGainResult",
            "small_gain", "block_margins", "block_claims", "block_proofs", "trigger_form", "GRID_SEGMENTS", "DECAY_RATES", "SMALL_GAIN_SLACK"]
@@ -313,8 +314,7 @@ def small_gain(sp: BlockSolution, sc: BlockSolution, slack: float = SMALL_GAIN_S
     c_p = (1.0 + slack) * sp.beta / (sp.a * sc.mu)
     c_c = (1.0 + slack) * sc.beta / (sc.a * sp.mu)
     prod = c_p * c_c
-    # rho strictly between chi_p and chi_c^{-1}: the geometric mean, or 2 c_p when chi_c = 0 (chi_c^{-1} = inf)
-    rho = float(np.sqrt(c_p / c_c)) if c_c > 0 else float(2.0 * c_p if c_p > 0 else 1.0)
+    rho = LinearSmallGain(c_p, c_c).mean_slope          # strictly between chi_p and chi_c^{-1} when c_p c_c < 1
     margins = (Margin("small gain: 1 - c_p c_c > 0", 1.0 - prod, 0.0),)
     if prod < 1.0:
         return SmallGainResult(CertificateStatus.CERTIFIED, f"small gain holds: c_p c_c = {prod:.4g} < 1",
