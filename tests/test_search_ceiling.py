@@ -15,6 +15,7 @@ from hai_analysis.certify import SmallGainCertificate, TwoTimerCertificate, load
 from hai_analysis.certify._search import geometric_bisection
 from hai_analysis.cli import main
 
+DATA = Path(__file__).resolve().parent / "data"
 CERTS = Path(__file__).resolve().parents[1] / "certificates"
 
 
@@ -83,7 +84,7 @@ def test_a_malformed_search_record_is_refused_by_name(tmp_path, search):
 
 def test_files_written_before_the_search_record_load_without_a_claim_of_ceiling():
     for path, cls in ((CERTS / "linear_hai" / "design.json", SmallGainCertificate),
-                      (CERTS / "search_and_rescue" / "two_timer.json", TwoTimerCertificate)):
+                      (DATA / "two_timer_fixed_grid.json", TwoTimerCertificate)):
         cert = load_certificate(path)
         assert isinstance(cert, cls) and cert.search == {}
         assert "search" not in cert.to_dict() and "methods_tried" not in cert.to_dict()

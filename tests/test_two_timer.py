@@ -140,7 +140,7 @@ def test_stored_example_certificate_is_accepted_and_beats_the_small_gain_front(s
     assert len(shared) >= 3
     for tp, tc in shared:                   # strictly above the small-gain front at every tau_p both have
         assert front[tp] > tc
-    # (the decay rates are certified at different taus, 8.40 s and 1.018 s, and are not compared)
+    # (the decay rates are certified at different taus, 8.51 s and 1.018 s, and are not compared)
 
 
 def test_lyapunov_function_reads_xi_and_the_vertex_matrices(stored, example):
@@ -283,13 +283,16 @@ def test_two_sampler_solves_that_end_inaccurate_are_retried_with_other_settings(
 
 
 def test_a_two_timer_certificate_of_an_earlier_release_in_unit_coordinates_still_verifies():
-    """``tests/data/two_timer_unit_coordinates.json``: the stored example certificate until this release (no
-    ``radial`` option in its record, so it is rebuilt in unit coordinates); same tau* and front as now."""
+    """``tests/data/two_timer_unit_coordinates.json``: the stored example certificate of an earlier release (no
+    ``radial`` option in its record, so it is rebuilt in unit coordinates); same tau* and front as the one
+    in mean offsets made by the same search (``tests/data/two_timer_fixed_grid.json``, the stored example
+    until the adaptive grid)."""
     from hai_analysis.library._certify_builtin import verify_builtin
 
     old = load_certificate(Path(__file__).with_name("data") / "two_timer_unit_coordinates.json")
     assert "radial" not in old.model["options"]
     report = verify_builtin(old)
     assert report.accepted, report.message()
-    new = load_certificate(STORED)
+    new = load_certificate(Path(__file__).with_name("data") / "two_timer_fixed_grid.json")
+    assert "radial" in new.model["options"] and verify_builtin(new).accepted
     assert old.tau_p_star == pytest.approx(new.tau_p_star, rel=1e-6) and old.front == new.front

@@ -36,9 +36,11 @@ TT_PATTERNS = ("periodic", "random")
 TT_HORIZON_PERIODS = 5
 #: Integration tolerances of the arcs.  Over ``TT_HORIZON_PERIODS`` long intervals ``U`` falls by 1e-13 and
 #: more, where the default ``rtol = 1e-12`` leaves an integration error of a few per cent of ``U`` (measured:
-#: with 1e-12 two of six arcs of the example showed ``U`` rising by up to 1 % at ``U / U(0) < 5e-13``; with
-#: these tolerances none did).
-TT_RTOL, TT_ATOL = 1e-13, 1e-16
+#: with 1e-12 two of six arcs of the example showed ``U`` rising by up to 1 % at ``U / U(0) < 5e-13``).  With
+#: ``1e-13, 1e-16`` the example's certificate at 8.51 s (42.6 s arcs) failed the flow check on 2 of 1000 arcs
+#: (``U`` rising by 4.8e-4 and 1.5e-4 of itself at ``U / U(0) = 1.3e-12`` and ``2.4e-12``, just above
+#: :data:`~._cert_validation.U_RESOLVED`); with ``1e-14, 1e-18`` on none, at 15 % more CPU (75 s against 65 s).
+TT_RTOL, TT_ATOL = 1e-14, 1e-18
 
 
 def two_timer_context(cert, loop=None, problem=None) -> CertificateContext:
