@@ -119,3 +119,26 @@ def test_a_value_of_the_wrong_type_is_refused_at_its_path(name, where, value):
     assert "schema" in text or where[-1] in text
     if "schema" in text:
         assert "/".join(str(k) for k in where) in text
+
+
+def test_stated_numbers_that_verify_does_not_recompute_are_refused():
+    """An edited small-gain product or stored margin, and a margin of no rechecked claim, are refused by name."""
+    import dataclasses
+
+    from hai_analysis.library import verify_builtin
+
+    sg = load_certificate(ROOT / "certificates" / "linear_hai" / "design.json")
+    edits = {"stated small-gain product is c_p c_c": dataclasses.replace(sg, small_gain={**sg.small_gain, "product": 0.5}),
+             "stated margins are the recomputed ones": dataclasses.replace(
+                 sg, margins=(dataclasses.replace(sg.margins[0], value=-1.0),) + sg.margins[1:])}
+    for check, cert in edits.items():
+        report = verify_builtin(cert)
+        assert not report.accepted and check in {c.name for c in report.failed}, check
+    made_up = dataclasses.replace(sg, margins=sg.margins + (dataclasses.replace(sg.margins[0], name="made up > 0"),))
+    assert "is not a claim that verify rechecks" in verify_builtin(made_up).message()
+    tt = load_certificate(ROOT / "certificates" / "search_and_rescue" / "two_timer.json")
+    k = next(i for i, m in enumerate(tt.margins) if "flow" in m.name)
+    edited = dataclasses.replace(tt, margins=tt.margins[:k] + (dataclasses.replace(tt.margins[k], value=tt.margins[k].value * 2),)
+                                 + tt.margins[k + 1:])
+    report = verify_builtin(edited)
+    assert not report.accepted and "stated margins are the recomputed ones" in {c.name for c in report.failed}

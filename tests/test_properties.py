@@ -349,6 +349,8 @@ def test_deleting_a_required_key_names_it(name, tmp_path):
     for key in base:
         if key in ("model", "kind") and "method" in base:      # optional in a linear certificate
             continue
+        if key in ("search", "methods_tried") and "kind" in base:   # optional in a two-sampler certificate
+            continue
         data = {k: v for k, v in base.items() if k != key}
         path = tmp_path / f"{key}.json"
         path.write_text(json.dumps(data))

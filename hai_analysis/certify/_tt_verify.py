@@ -28,7 +28,7 @@ from ._tt_certificate import TwoTimerCertificate
 from ._tt_falsify import falsify_two_timer
 from ._two_timer import TT_SEGMENTS, TwoTimerSystem, structural_defects, two_timer_margins, two_timer_proofs
 from ._verify import VerificationReport
-from ._verify_common import MATRIX_TOL, check as _check, close as _close, exact_check, start_checks
+from ._verify_common import MATRIX_TOL, check as _check, close as _close, exact_check, start_checks, stated_margins_check
 
 __all__ = ["verify_two_timer"]
 
@@ -111,6 +111,7 @@ def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProb
                          "kept/reset blocks on the axes and decoupled cross terms are exactly 0"))
     tp, tc, a = float(cert.taus["plant"]), float(cert.taus["commander"]), float(cert.decay_rate)
     margins = two_timer_margins(fresh, P, tp, tc, a, lam)
+    checks.append(stated_margins_check(cert.margins, margins))
     bad = [m for m in margins if not m.ok]
     checks.append(_check("matrix inequalities (eigenvalues)", not bad,
                          f"{len(margins)} inequalities; smallest margin {min(m.value - m.required for m in margins):.3e}"

@@ -10,7 +10,7 @@ from ._problem import CertificationProblem, CertifySettings
 from ._verify import Check
 from .core import judge
 
-__all__ = ["MATRIX_TOL", "FALSIFICATION_TOL", "check", "close", "start_checks", "exact_check"]
+__all__ = ["MATRIX_TOL", "FALSIFICATION_TOL", "check", "close", "start_checks", "exact_check", "stated_margins_check"]
 
 #: Stored and recomputed model matrices must agree to this (relative to max(1, |M|)).
 MATRIX_TOL = 1e-8
@@ -52,3 +52,37 @@ def exact_check(prefix: str, proofs) -> Check:
                  f"{len(proofs)} claims proved on the exact rational matrices of the stored floats (largest "
                  f"{n_rows} rows)" if bad is None else f"'{bad.name}': {bad.detail}",
                  None if bad is None else {"claim": bad.name})
+
+
+def _multiplier_sign(name: str) -> bool:
+    """Whether a margin is a multiplier-sign claim (``multiplier ... >= 0``, ``plant: multiplier ... >= 0``)."""
+    return "multiplier" in name and name.endswith(">= 0")
+
+
+def stated_margins_check(stored, recomputed) -> Check:
+    """The margins a certificate states against the ones ``verify`` recomputed from its matrices: every stored
+    margin must be one of the recomputed claims (by name) with the same value and requirement (to
+    :data:`MATRIX_TOL` relative to ``max(1, |value|)``).  So a stated margin is never a number that was not
+    checked: an edited margin, or one of a claim that is not rechecked, is named.
+
+    Multiplier-sign margins (``multiplier ... >= 0``) are stated on the solver's values before they were
+    clipped to ``>= 0`` (so that a clearly negative multiplier is refused, not hidden); the file stores the
+    clipped multipliers, whose sign the recomputed claims check, so these stated margins cannot be
+    recomputed from the file: they are informational, and the report counts them.
+    """
+    fresh = {m.name: m for m in recomputed}
+    solver_side = [m for m in stored if _multiplier_sign(m.name)]
+    for m in (m for m in stored if not _multiplier_sign(m.name)):
+        other = fresh.get(m.name)
+        if other is None:
+            return check("stated margins are the recomputed ones", False,
+                         f"stored margin '{m.name}' is not a claim that verify rechecks", {"margin": m.name})
+        for what, a, b in (("value", m.value, other.value), ("required", m.required, other.required)):
+            if not abs(a - b) <= MATRIX_TOL * max(1.0, abs(b)):
+                return check("stated margins are the recomputed ones", False,
+                             f"stored margin '{m.name}' states {what} {a:.6g}; recomputed {b:.6g}",
+                             {"margin": m.name, "stored": a, "recomputed": b})
+    note = (f"; {len(solver_side)} multiplier-sign margins state the solver's values before clipping "
+            "(informational; the stored clipped multipliers are checked)" if solver_side else "")
+    return check("stated margins are the recomputed ones", True,
+                 f"{len(stored) - len(solver_side)} stored margins agree with the recomputed ones{note}")

@@ -34,7 +34,9 @@ from ._pipeline import certify, decay_rate, sublevel
 from ._problem import CertificationProblem, CertifySettings
 from ._two_block import LinearBlock, UncertainInput, block_margins, block_proofs, trigger_form
 from ._verify import Check, VerificationReport
-from ._verify_common import FALSIFICATION_TOL, MATRIX_TOL, check as _check, close as _close, exact_check, start_checks
+from ._verify_common import (FALSIFICATION_TOL, MATRIX_TOL, check as _check, close as _close, exact_check, start_checks,
+                             stated_margins_check)
+from .core._status import Margin
 
 __all__ = ["verify_certificate", "FALSIFICATION_TOL", "IPOPT_STARTS"]
 
@@ -63,7 +65,8 @@ def _same_block(stored: LinearBlock, block: LinearBlock, rec: dict, coords) -> b
             and _close(c.get("scale", np.ones(coords.n)), coords.scales()))
 
 
-def _block_checks(name, rec, block, coords) -> list[Check]:
+def _block_checks(name, rec, block, coords) -> tuple[list[Check], tuple]:
+    """The checks of one block and the margins recomputed from its stored matrices (``()`` when none were)."""
     out = []
     stored = _block_from(rec, name)
     same = _same_block(stored, block, rec, coords)
@@ -78,7 +81,7 @@ def _block_checks(name, rec, block, coords) -> list[Check]:
     P = [np.asarray(M, float) for M in rec["P"]]
     if len(P) < 2 or any(M.shape != (block.n, block.n) for M in P):
         out.append(_check(f"{name}: Lyapunov grid", False, f"P must be at least 2 matrices of size {block.n}"))
-        return out
+        return out, ()
     r = block.reset
     cross = float(np.max(np.abs(P[0][np.ix_(~r, r)]), initial=0.0))
     out.append(_check(f"{name}: P(0) kept/reset block exactly zero", cross == 0.0,
@@ -98,7 +101,7 @@ def _block_checks(name, rec, block, coords) -> list[Check]:
                       None if not bad else {"inequality": bad[0].name, "eigenvalue": bad[0].value}))
     out.append(exact_check(f"{name}: ", block_proofs(block, P, float(rec["tau"]), float(rec["a"]),
                                                      float(rec["beta"]), rec["lambda"])))
-    return out
+    return out, margins
 
 
 def _falsify(cert, lyap, oc, p, data, settings, rng) -> Check:
@@ -226,14 +229,22 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
     checks.append(_check("region radius as stated by the problem", radius == float(problem.region_radius),
                          f"stored radius {radius:g}, problem radius {problem.region_radius:g}"))
     p, _op, oc, data = problem_blocks(loop, problem, settings, radius)
+    recomputed = []
     for name, block in (("plant", data.plant), ("commander", data.commander)):
-        checks += _block_checks(name, cert.blocks[name], block, data.coordinates[name])
+        more, margins = _block_checks(name, cert.blocks[name], block, data.coordinates[name])
+        checks += more
+        recomputed += margins
     sg, bp, bc = cert.small_gain, cert.blocks["plant"], cert.blocks["commander"]
     mu = {k: min(np.linalg.eigvalsh(np.asarray(M, float))[0] for M in cert.blocks[k]["P"]) for k in cert.blocks}
     c_p, c_c = bp["beta"] / (bp["a"] * mu["commander"]), bc["beta"] / (bc["a"] * mu["plant"])
     ok_gain = sg["c_p"] >= c_p * (1 - GAIN_REL_TOL) and sg["c_c"] >= c_c * (1 - GAIN_REL_TOL) and sg["c_p"] * sg["c_c"] < 1
     checks.append(_check("small gain chi_p o chi_c < id", ok_gain,
                          f"recomputed beta/(a mu) product {c_p * c_c:.4g}; stored c_p c_c = {sg['c_p'] * sg['c_c']:.4g}"))
+    product = float(sg["c_p"]) * float(sg["c_c"])
+    checks.append(_check("stated small-gain product is c_p c_c", abs(float(sg["product"]) - product) <= 1e-12 * product,
+                         f"stored product {sg['product']:.6g}, c_p c_c = {product:.6g}"))
+    recomputed.append(Margin("small gain: 1 - c_p c_c > 0", 1.0 - product, 0.0))
+    checks.append(stated_margins_check(cert.margins, recomputed))
     rho = float(sg["rho"])
     inv_cc = np.inf if sg["c_c"] <= 0 else 1.0 / sg["c_c"]
     checks.append(_check("rho sandwich chi_p < rho < chi_c^-1", sg["c_p"] < rho < inv_cc,
