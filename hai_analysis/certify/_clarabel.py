@@ -19,7 +19,7 @@ import cvxpy.settings as cps
 import numpy as np
 import scipy.sparse as sp
 
-from .core._status import CLARABEL_THREADS, CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome, describe_settings, worth_retrying
+from .core._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome, describe_settings, worth_retrying
 
 __all__ = ["CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "SQRT2", "svec_index", "svec_pairs", "svec_rows",
            "solve_clarabel", "solve_once", "RETRY_SETTINGS"]
@@ -114,7 +114,6 @@ def solve_once(P, q, A, b, cones, block: str, settings: dict | None = None
     opts = clarabel.DefaultSettings()
     opts.verbose = False
     opts.direct_solve_method = DIRECT_SOLVE_METHOD
-    opts.max_threads = CLARABEL_THREADS
     for key, value in (settings or {}).items():
         setattr(opts, key, value)
     t0 = time.perf_counter()

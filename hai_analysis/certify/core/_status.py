@@ -16,9 +16,12 @@ __all__ = ["CertificateStatus", "SolveOutcome", "solve_problem", "CVXPY_STATUS_T
 
 #: Solver used for every SDP of the certificate engine.
 SDP_SOLVER = "CLARABEL"
-#: Threads of every Clarabel solve.  One: on our SDPs (many small PSD cones) a second thread costs more CPU
-#: than it saves wall time (a 6x6 two-timer solve of linear_hai: 4.7 s CPU and wall with one thread, 7.3-7.8 s
-#: CPU and 5.4-6.0 s wall with two), and parallel test workers or Dask processes already use the cores.
+#: Threads of every Clarabel solve through cvxpy (:func:`solve_problem`: the small-gain blocks, the two-timer
+#: and closed-form/tight LMIs).  One: on these SDPs (many small PSD cones) a second thread costs more CPU than
+#: it saves wall time (a 6x6 two-timer solve of linear_hai: 4.7 s CPU and wall with one thread, 7.3-7.8 s CPU
+#: and 5.4-6.0 s wall with two), and parallel test workers or Dask processes already use the cores.  The SDPs
+#: assembled for Clarabel directly (:mod:`hai_analysis.certify._clarabel`: lifted and tight, large dense
+#: cones) keep Clarabel's default, as measured in ``benchmarks/loop_size.json``.
 CLARABEL_THREADS = 1
 #: A recomputed LMI margin must exceed this, relative to ||M||_2 of the asserted matrix (no absolute floor:
 #: the test is invariant under scaling ``M -> c M``; eigvalsh's backward error is ~n eps ||M||, far below).
