@@ -70,19 +70,18 @@ def models(ctx, as_json) -> None:
     `hai-analysis models check FILE` parses a model file and reports on it."""
     if ctx.invoked_subcommand is not None:
         return
-    import dataclasses
-
     from .library import MODELS
 
     out, lines = [], []
     for m in MODELS.values():
         loop = m.build(m.config_type())
-        settings = [f.name for f in dataclasses.fields(m.config_type) if f.name not in loop.params and f.name != "survivors"]
+        settings = m.settable_settings(loop)
         out.append({"name": m.name, "description": m.description, "missions": list(m.missions),
                     "parameters": {k: float(v) for k, v in zip(loop.params.names, loop.params.defaults)},
                     "samplers": {s.name: {"tau": s.tau, "timer": s.timer} for s in loop.samplers},
                     "settings": settings, "certify_options": list(m.certify_options), "certifiable": m.certifiable,
-                    "hooks": [h for h in ("convergence", "summary_extras", "certification") if getattr(m, h)]})
+                    "hooks": [h for h in ("convergence", "summary_extras", "summary_text", "figure_options",
+                                          "certification") if getattr(m, h)]})
         lines.append(f"{m.name}: {m.description}\n  missions: {', '.join(m.missions)}\n  samplers: "
                      + ", ".join(f"{s.name} (tau parameter {s.tau})" for s in loop.samplers) + "\n  parameters:")
         lines += [f"    {line}" for line in loop.params.describe().splitlines()]
@@ -221,7 +220,8 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
                 files = ["arc.npz", "summary.json"]
                 if not no_figures:
                     files += [f.name for f in run_figures(loop, traj, stage, model=model,
-                                                          survivors=getattr(config, "survivors", None))]
+                                                          **(spec.figure_options(config) if spec.figure_options
+                                                             else {}))]
                 summary["files"] = [str(out_dir / f) for f in files]
                 atomic_write_text(stage / "summary.json", json.dumps(summary, indent=2, default=float))
         except HaiError as exc:
@@ -230,12 +230,8 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
     text = (f"{model} mission {mission}: {traj.termination.name} at t = {traj.t[-1]:g} s\n"
             f"samples {counts} (periodic at min tau: {summary['periodic_samples_at_min_tau']})\n"
             f"wrote {', '.join(summary['files'])}")
-    if "residual_band_after_0.4s" in summary.get("model_facts", {}):
-        pe = summary["model_facts"]
-        band = pe["residual_band_after_0.4s"]
-        text += (f"\nresidual after 0.4 s in [{band[0]:.3f}, {band[1]:.3f}] km; q_c "
-                 f"{'converged' if pe['q_c_converged'] else 'did not converge'} to A_c "
-                 f"(P*={pe['A_c']['P_star']:.4f}, T*={pe['A_c']['T_star']:.4f})")
+    if spec.summary_text is not None and summary.get("model_facts"):
+        text += "\n" + spec.summary_text(summary)
     _emit(summary, as_json, text)
     if not traj.success:
         sys.exit(EXIT_NEGATIVE)

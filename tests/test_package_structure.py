@@ -161,3 +161,16 @@ def test_matrix_inequality_constraints_are_built_from_claims():
     direct = {m for m, p in MODULES.items() if "clarabel.PSDTriangleConeT" in p.read_text()}
     assert direct <= DIRECT_CLARABEL | {"hai_analysis.certify._clarabel"}, direct - DIRECT_CLARABEL
     assert DIRECT_CLARABEL <= direct
+
+
+#: Words of the paper's example that only its own modules may use (its survivors, its run facts).
+EXAMPLE_WORDS = ("survivors", "residual_band", "A_c", "q_c_converged")
+
+
+def test_the_command_layer_knows_no_model():
+    """Model-specific text reaches the CLI through the model's registered hooks (``summary_text``,
+    ``figure_options``, ``data_settings``), never by name."""
+    cli = [p for m, p in MODULES.items() if m == "hai_analysis.cli" or m.startswith("hai_analysis._cli")]
+    assert len(cli) >= 4
+    found = {(p.name, w) for p in cli for w in EXAMPLE_WORDS if w in p.read_text()}
+    assert found == set()

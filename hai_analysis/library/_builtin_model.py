@@ -48,6 +48,16 @@ class BuiltinModel:
         was made before the option existed), applied when rebuilding it.
     certifiable : str
         What can be certified about the model (listed by ``models --json``).
+    data_settings : tuple of str
+        Fields of ``config_type`` that are data, not settings (e.g. the example's survivor positions): not
+        settable with ``--set`` and not listed (:func:`settable_settings`).
+    summary_text : callable, optional
+        ``summary_text(summary) -> str``: what ``simulate`` prints after its own lines about the model's
+        part of the run summary (``summary["model_facts"]``, from ``summary_extras``).
+    figure_options : callable, optional
+        ``figure_options(config) -> dict``: keyword arguments of
+        :func:`~hai_analysis.reporting.run_figures` that come from the model (e.g. points to mark on the
+        path figure).
     """
 
     name: str
@@ -62,3 +72,14 @@ class BuiltinModel:
     certify_options: tuple[str, ...] = ()
     certifiable: str = ""
     legacy_options: Mapping = field(default_factory=dict)
+    data_settings: tuple[str, ...] = ()
+    summary_text: Callable | None = None
+    figure_options: Callable | None = None
+
+    def settable_settings(self, loop: ClosedLoop) -> list[str]:
+        """Names of the settings of ``config_type`` that ``--set`` may change: its fields that are neither
+        parameters of ``loop`` nor :attr:`data_settings`."""
+        import dataclasses
+
+        return [f.name for f in dataclasses.fields(self.config_type)
+                if f.name not in loop.params and f.name not in self.data_settings]

@@ -98,13 +98,13 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
                 params[key] = float(text)
             except ValueError:
                 raise ParameterError(f"parameter {key!r} needs a number; got {text!r}") from None
-        elif key in fields:
+        elif key in fields and key not in model.data_settings:
             settings[key] = _typed(fields[key], key, text)
         else:
             raise ParameterError(
                 f"{key!r} is neither a parameter nor a setting of {name}. Parameters: "
                 f"{', '.join(default_loop.params.names)}. Settings: "
-                f"{', '.join(k for k in fields if k != 'survivors' and k not in default_loop.params)}")
+                f"{', '.join(model.settable_settings(default_loop))}")
     config = model.config_type().with_overrides(**settings) if settings else model.config_type()
     loop = model.build(config) if settings else default_loop
     loop.params.values(params)  # validates finiteness

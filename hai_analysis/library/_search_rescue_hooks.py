@@ -58,6 +58,21 @@ def paper_summary(loop, traj, params) -> dict:
     }
 
 
+def paper_summary_text(summary) -> str:
+    """``simulate``'s line about the example's run facts: the residual band and whether ``q_c`` reached ``A_c``."""
+    pe = summary["model_facts"]
+    band = pe["residual_band_after_0.4s"]
+    head = (f"residual after {RESIDUAL_TRANSIENT_END:g} s in [{band[0]:.3f}, {band[1]:.3f}] km; " if band
+            else f"no residual after {RESIDUAL_TRANSIENT_END:g} s (the run ended before); ")
+    return (head + f"q_c {'converged' if pe['q_c_converged'] else 'did not converge'} to A_c "
+            f"(P*={pe['A_c']['P_star']:.4f}, T*={pe['A_c']['T_star']:.4f})")
+
+
+def path_marks(config) -> dict:
+    """The example's figure options: its survivors marked on the path figure."""
+    return {"survivors": config.survivors}
+
+
 def certification(config, params, options, *, mode="design", taus=None, region_radius=None):
     """The registry's certification hook: :func:`._search_rescue_problem.search_and_rescue_problem`."""
     from ._search_rescue_problem import search_and_rescue_problem
@@ -74,7 +89,8 @@ SEARCH_AND_RESCUE = BuiltinModel(
     SearchRescueConfig, search_and_rescue, mission_initial_state, tuple(MISSIONS),
     convergence=commander_convergence, summary_extras=paper_summary, certification=certification,
     certify_options=("manifold", "hooks", "region_radius", "radial"),
-    legacy_options={"radial": "unit"},
+    legacy_options={"radial": "unit"}, data_settings=("survivors",), summary_text=paper_summary_text,
+    figure_options=path_marks,
     certifiable="two-sampler small-gain certificate relative to the forced steady-state motion (or the reference "
                 "with controller=feedforward), local on |x_p| <= 0.1 km (without hooks: dense blocks on the box "
                 "|q_k| <= 0.001); the reference itself is not certified")
