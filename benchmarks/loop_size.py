@@ -78,10 +78,12 @@ def main(argv=None) -> int:
             print(f"{args.method:12s} n={n:3d} status={r['status']} tau*={r.get('tau_star')} "
                   f"(exact {r.get('tau_periodic_exact')}) certify: {c['wall_s']:.0f} s wall, {c['cpu_s']:.0f} s CPU, "
                   f"{c['peak_mb']:.0f} MB; verify: {v.get('wall_s', float('nan')):.0f} s wall, "
-                  f"{v.get('peak_mb', float('nan')):.0f} MB, rc={v.get('rc')}", flush=True)
-    if args.out is not None:
-        old = json.loads(args.out.read_text()) if args.out.exists() else []
-        args.out.write_text(json.dumps(old + rows, indent=1) + "\n")
+                  f"{v.get('cpu_s', float('nan')):.0f} s CPU, {v.get('peak_mb', float('nan')):.0f} MB, "
+                  f"rc={v.get('rc')}", flush=True)
+    if args.out is not None:                  # the file is {date, machine, command, rows: [...]}
+        old = json.loads(args.out.read_text()) if args.out.exists() else {"rows": []}
+        old["rows"] = list(old.get("rows", [])) + rows
+        args.out.write_text(json.dumps(old, indent=1) + "\n")
     return 0
 
 
