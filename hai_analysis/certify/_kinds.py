@@ -45,18 +45,14 @@ class CertificateKind:
     description: str
 
     def read(self, data: dict):
-        """Check the format version, then build the certificate (``from_dict`` checks the kind's schema).
+        """Build the certificate: ``cls.from_dict`` checks the format version, the keys and the kind's schema.
 
         Raises
         ------
         CertificateError
-            Naming the failed check (schema path, format version, missing key, ...).
+            Naming the failed check (format version, missing key, schema path, ...).
         """
-        if data.get("format_version") != self.format_version:
-            raise CertificateError(f"format_version {data.get('format_version')!r} is not supported for kind "
-                                   f"{self.name!r} (expected {self.format_version!r}); re-create the certificate "
-                                   "with this version of hai_analysis")
-        return self.cls.from_dict(data)          # which checks the schema first
+        return self.cls.from_dict(data)
 
 
 #: Every registered kind by name, in listing order.
