@@ -55,6 +55,14 @@ def sigint_guard(*, defer: bool = True) -> Iterator[None]:
     try:
         yield
         check_interrupted()            # a SIGINT after the last check
+    except Exception as exc:
+        # A KeyboardInterrupt raised at once (defer=False) may land inside library code that then fails in
+        # its own way, e.g. threading's "cannot release un-acquired lock" when it hits a Condition.wait of
+        # the Dask client (seen once in CI: reported as an internal error, exit 3).  Once a SIGINT was
+        # received, any such failure is the interruption.
+        if _interrupted.is_set():
+            raise KeyboardInterrupt from exc
+        raise
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
         _interrupted.clear()
