@@ -147,7 +147,7 @@ def test_assembled_cones_are_the_stated_lifted_lmis():
     Taylor terms times theta and the margin mu (random symmetric P and theta, not a solution: the assembly
     is affine, so this pins every coefficient); the objective is -theta (the variable is theta times the
     largest Taylor coefficient, for conditioning)."""
-    from hai_analysis.certify._clarabel import svec_pairs
+    from hai_analysis.certify.core._clarabel import svec_pairs
     from hai_analysis.certify._lifted import balanced_data, cell_ends, lifted_cells, lifted_lmis
     from hai_analysis.certify._lifted_sdp import LiftedSDP
 
@@ -164,7 +164,7 @@ def test_assembled_cones_are_the_stated_lifted_lmis():
     got_P, got_theta = sdp.unpack(x)
     assert np.array_equal(got_P, P) and got_theta == pytest.approx(theta, rel=1e-15)
     assert sdp.theta_scale == max(e[3] for e in cell_ends(cells, 0.0))
-    slack = sdp._b - sdp._A @ x
+    slack = sdp._data.b - sdp._data.A @ x
     scaled = [type(c)(c.lo, c.hi, c.Psi, c.dPsi, theta * c.c2) for c in cells]   # theta times each Taylor term
     want = [np.eye(n) - P] + [Mk for _, Mk in lifted_lmis(scaled, P, 1.0, eps, mu)]
     pos = 0

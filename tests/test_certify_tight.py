@@ -88,18 +88,18 @@ def test_assembled_cones_are_the_stated_lmis(timer):
         x[m[m >= 0]] = P[k].reshape(-1, order="F")[m >= 0]
     x[sdp.layout.s_index] = s
     assert all(np.array_equal(Pk, Qk) for Pk, Qk in zip(sdp.layout.unpack(x), P))
-    slack = sdp._b0 + tau_n * sdp._b1 - (sdp._A0 + tau_n * sdp._A1) @ x
-    I2, I4 = np.eye(n), np.eye(d)
+    data = sdp._line.at(tau_n)
+    slack = data.b - data.A @ x
+    I4 = np.eye(d)
     sign = 1.0 if timer == "elapsed" else -1.0
-    want = [P[0][:n, :n] - I2, s * I2 - P[0][:n, :n], P[0][n:, n:] - I2, s * I2 - P[0][n:, n:]]
-    for k in range(1, N + 1):
-        want += [P[k] - I4, s * I4 - P[k]]
+    want = [P[k] - I4 for k in range(N + 1)]
     for k in range(N):
         for Q in (P[k], P[k + 1]):
             want.append(-(sign * N * (P[k + 1] - P[k]) + tau_n * (F.T @ Q + Q @ F)) - tau_n * I4)
     for k in range(1, N + 1):
         m = mu * k / N
         want.append((1 - m) * P[k] - J.T @ P[0] @ J if timer == "elapsed" else P[0] - J.T @ P[k] @ J - m * P[k])
+    want += [s * I4 - P[k] for k in range(N + 1)]
     pos = 0
     for M in want:
         e = M.shape[0]
@@ -120,8 +120,8 @@ def test_reduction_drops_the_undriven_error_directions():
 
 
 def test_inaccurate_reduced_solve_retries_unreduced_and_never_certifies(monkeypatch):
-    import hai_analysis.certify._tight_sdp as mod
-    from hai_analysis.certify._clarabel import RETRY_SETTINGS
+    import hai_analysis.certify.core._clarabel as mod
+    from hai_analysis.certify.core._clarabel import RETRY_SETTINGS
 
     class Fake:
         calls = []
@@ -146,7 +146,7 @@ def test_a_retry_that_solves_is_used_and_rechecked(monkeypatch):
     """Defaults end 'AlmostSolved'; the retry without equilibration solves: the tight method certifies, with
     the margins recomputed as always (the retry changes the solver's path, never the claim)."""
     import clarabel
-    import hai_analysis.certify._clarabel as mod
+    import hai_analysis.certify.core._clarabel as mod
 
     seen, real = [], clarabel.DefaultSolver
 
@@ -170,7 +170,7 @@ def test_a_retry_that_solves_is_used_and_rechecked(monkeypatch):
 
 
 def test_solver_exception_is_solver_error(monkeypatch):
-    import hai_analysis.certify._tight_sdp as mod
+    import hai_analysis.certify.core._clarabel as mod
 
     def boom(*_a):
         raise ValueError("bad cone")

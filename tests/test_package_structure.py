@@ -7,19 +7,19 @@
   package needs is public API of its own package.  (The top level's shared private modules, ``_errors``,
   ``_input``, ``_atomic``, ..., are the parent's and every sub-package may use them.)
 * The claims kernel: margins are recomputed only by ``hai_analysis.certify.core`` (``margin_of`` is named
-  nowhere else), and outside it no cvxpy semidefinite constraint is written by hand except the named search
-  bounds below; the SDPs assembled for Clarabel directly (candidate generators in normalised coordinates,
-  whose every claim is rechecked through the kernel) are the modules listed, and the list may only shrink.
+  nowhere else), and outside it no semidefinite constraint is written by hand: no cvxpy ``>>``/``<<``
+  (search bounds are :class:`~hai_analysis.certify.core.Bound` entries given to the kernel) and no Clarabel
+  cone (the SDPs assembled without cvxpy are read from claims by ``core.conic_data``).
 """
 
 import ast
+import re
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parent.parent / "hai_analysis"
-#: Modules that assemble an SDP for Clarabel directly (svec cones), not from the claims list.
-DIRECT_CLARABEL = {"hai_analysis.certify._tight_sdp", "hai_analysis.certify._lifted_sdp"}
-#: cvxpy matrix-inequality constraints outside the kernel that are search bounds, not claims.
-SEARCH_BOUNDS = {("hai_analysis.certify._lmi", "P << P_MAX * np.eye(n)")}
+#: The kernel's modules that write Clarabel cones (from claims and bounds) and cvxpy constraints.
+CONE_WRITERS = {"hai_analysis.certify.core._conic"}
+SDP_WRITERS = {"hai_analysis.certify.core._claims"}
 
 
 def _modules() -> dict[str, Path]:
@@ -135,15 +135,10 @@ def test_margins_are_recomputed_only_by_the_kernel():
 
 
 def _shift_operations(m: str, path: Path) -> set[tuple[str, str]]:
-    """Every ``a >> b`` / ``a << b`` of a module whose operands are not integers (bit shifts are)."""
+    """Every ``a >> b`` / ``a << b`` of a module (the modules of integer bit shifts are exempted by name)."""
     src = path.read_text()
-    out = set()
-    for node in ast.walk(ast.parse(src)):
-        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.RShift, ast.LShift)):
-            text = ast.get_source_segment(src, node)
-            if not any(isinstance(x, ast.Constant) and isinstance(x.value, int) for x in (node.left, node.right)):
-                out.add((m, text))
-    return out
+    return {(m, ast.get_source_segment(src, node)) for node in ast.walk(ast.parse(src))
+            if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.RShift, ast.LShift))}
 
 
 #: Integer bit shifts written with names on both sides (exact integer arithmetic, event codes).
@@ -152,15 +147,17 @@ BIT_SHIFT_MODULES = {"hai_analysis.certify.core._exact", "hai_analysis.simulate.
 
 
 def test_matrix_inequality_constraints_are_built_from_claims():
-    found = set()
+    found = {}
     for m, p in MODULES.items():
-        if not m.startswith("hai_analysis.certify.core") and m not in BIT_SHIFT_MODULES:
-            found |= _shift_operations(m, p)
-    assert found - SEARCH_BOUNDS == set()
-    assert SEARCH_BOUNDS <= found           # the detection sees a real constraint
-    direct = {m for m, p in MODULES.items() if "clarabel.PSDTriangleConeT" in p.read_text()}
-    assert direct <= DIRECT_CLARABEL | {"hai_analysis.certify._clarabel"}, direct - DIRECT_CLARABEL
-    assert DIRECT_CLARABEL <= direct
+        if m not in BIT_SHIFT_MODULES:
+            for _, text in _shift_operations(m, p):
+                found.setdefault(m, set()).add(text)
+    assert set(found) == SDP_WRITERS, found            # the detection sees the kernel's own ``M >> 0``
+    cones = {m for m, p in MODULES.items() if re.search(r"clarabel\.\w+ConeT\(", p.read_text())}
+    assert cones == CONE_WRITERS, cones
+    # the methods that assemble SDPs without cvxpy read their claims through the kernel
+    for m in ("hai_analysis.certify._tight_sdp", "hai_analysis.certify._lifted_sdp"):
+        assert "conic_data" in _names(MODULES[m]), m
 
 
 #: Words of the paper's example that only its own modules may use (its survivors, its run facts).

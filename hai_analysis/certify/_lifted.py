@@ -50,6 +50,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ._lifted_coords import LIFTED_MAX_SIMILARITY_COND, balanced_data, lifted_coordinates, lifted_similarity
+from ._lifted_claims import end_claim
 from .core import MatrixClaim, float_margins
 from .core._status import Margin
 
@@ -154,15 +155,9 @@ def cell_ends(cells, mu: float = LIFTED_MARGIN_REL):
 
 def lifted_lmis(cells, P, p_bar, eps: float, mu: float = LIFTED_MARGIN_REL):
     """``(name, M)``: the matrices ``-(N(m) -/+ w N'(m)) - ((w^2/2) c_2 p + mu p) I`` that must be positive
-    (semi)definite, for numbers ``P`` and ``p_bar`` (the SDP itself is :class:`~._lifted_sdp.LiftedSDP`)."""
-    out = []
-    eye = np.eye(2 * P.shape[0])
-    for name, K11, K12, c in cell_ends(cells, mu):
-        top = K11.T @ P + P @ K11 + eps * P
-        off = K12.T @ P
-        N = np.block([[top, off], [off.T, -P]])
-        out.append((name, -0.5 * (N + N.T) - c * p_bar * eye))
-    return out
+    (semi)definite, for numbers ``P`` and ``p_bar`` (:func:`~._lifted_claims.end_claim` of every cell end)."""
+    return [(c.name, c.matrix) for c in (end_claim(name, K11, K12, cc, P, p_bar, eps)
+                                        for name, K11, K12, cc in cell_ends(cells, mu))]
 
 
 def lifted_claims(loop, P, p_bar, coords, edges, eps) -> list[MatrixClaim]:

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._lifted_claims import end_claim
+
 __all__ = ["CoverResult", "cover_interval", "LIFTED_COVER_MAX_CELLS", "LIFTED_COVER_PASSES"]
 
 #: Largest number of cells of a covering (each costs two eigenvalue tests here and in ``verify``).
@@ -56,11 +58,8 @@ class CoverResult:
 
 
 def _lambda_min(K11, K12, P, eps) -> float:
-    """``lambda_min(-N)`` with ``N = [[K11'P + P K11 + eps P, K12'P], [P K12, -P]]`` (symmetrised)."""
-    top = K11.T @ P + P @ K11 + eps * P
-    off = K12.T @ P
-    N = np.block([[top, off], [off.T, -P]])
-    return float(np.linalg.eigvalsh(-0.5 * (N + N.T))[0])
+    """``lambda_min(-sym N(P))`` of a cell end (:func:`~._lifted_claims.end_claim` without its Taylor term)."""
+    return float(np.linalg.eigvalsh(end_claim("", K11, K12, 0.0, P, 0.0, eps).matrix)[0])
 
 
 def cover_interval(cell_local, c2_of, ends_of, P, p_bar, eps, mu, edges, split_target, max_split,

@@ -20,33 +20,56 @@ are the ones to split.  The lower-right block forces ``P >= (theta c + mu) I > 0
 ratio is better conditioned than minimising ``p_bar`` under ``P >= I`` (the earlier form: its solves ended
 ``AlmostSolved`` near the feasibility limit, and it needed a second, point-LMI solve to guide the cells).
 
+Both SDPs are read from the claims of :mod:`._lifted_claims` with affine unknowns
+(:func:`~hai_analysis.certify.core.conic_data`); nothing here restates an inequality.
+
 A solve is only a candidate: the caller recomputes every margin in numpy
 (:func:`~hai_analysis.certify._lifted.lifted_margins`).
 """
 
 from __future__ import annotations
 
-import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ._clarabel import RETRY_SETTINGS, solve_clarabel, svec_pairs
+from ._lifted_claims import end_claim, point_claim
+from .core import AFFINE, AffineMatrix, Bound, conic_data
+from .core._clarabel import RETRY_SETTINGS, solve_clarabel, svec_pairs
 from .core._status import SolveOutcome
 
 __all__ = ["LiftedSDP", "PointSDP"]
 
 
-def _basis(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(B, rows, cols)``: the symmetric basis ``B_l`` (shape ``(nb, n, n)``) and its svec positions."""
-    rows, cols, _ = svec_pairs(n)
-    B = np.zeros((rows.size, n, n))
-    B[np.arange(rows.size), rows, cols] = 1.0
-    B[np.arange(rows.size), cols, rows] = 1.0
-    return B, rows, cols
+class _Unknowns:
+    """``x = [P_ij for (i, j) in svec order; theta']``: ``P`` and the Taylor weight ``theta = theta' / scale``."""
+
+    def __init__(self, n: int, theta_scale: float):
+        self.rows, self.cols, _ = svec_pairs(n)
+        nb = self.rows.size
+        self.n, self.n_vars, self.theta_scale = n, nb + 1, float(theta_scale)
+        idx = np.empty((n, n), dtype=np.int64)
+        idx[self.rows, self.cols] = idx[self.cols, self.rows] = np.arange(nb)
+        vec = idx.reshape(-1, order="F")
+        expand = sp.csr_matrix((np.ones(n * n), (np.arange(n * n), vec)), shape=(n * n, self.n_vars))
+        self.P = AffineMatrix.variable(expand, (n, n))
+        self.theta = AffineMatrix.scalar(nb, self.n_vars, 1.0 / self.theta_scale)
+
+    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        P = np.zeros((self.n, self.n))
+        P[self.rows, self.cols] = x[:-1]
+        P[self.cols, self.rows] = x[:-1]
+        return P, float(x[-1]) / self.theta_scale
+
+
+def _scale(cs) -> float:
+    return max([float(c) for c in cs if float(c) > 0], default=1.0)
 
 
 class LiftedSDP:
     """Clarabel data of the lifted LMIs on a set of cells; :meth:`solve` returns ``(outcome, (P, theta))``.
+
+    The cones are ``I - P >= 0`` (a :class:`~hai_analysis.certify.core.Bound`) and, per cell end,
+    :func:`~._lifted_claims.end_claim` with the weight ``theta`` and the search's margin ``mu I``.
 
     Parameters
     ----------
@@ -62,63 +85,30 @@ class LiftedSDP:
     """
 
     def __init__(self, ends, n: int, eps: float, mu: float):
-        B, self._rows, self._cols = _basis(n)
-        nb, two = B.shape[0], 2 * n
-        self.n, self.n_vars = n, nb + 1
-        r2, c2, w2 = svec_pairs(two)
-        eye_2 = np.eye(two)
-        cone = self._start(B)
+        ends = list(ends)
+        u = _Unknowns(n, _scale(c for _, _, c in ends))
+        margin = mu * np.eye(2 * n)
+        claims = [end_claim(f"end {i}", K11, K12, float(c), u.P, u.theta, eps, AFFINE, margin)
+                  for i, (K11, K12, c) in enumerate(ends)]
+        self._setup(u, claims)
 
-        cs = [float(c) for _, _, c in ends]
-        self.theta_scale = max([c for c in cs if c > 0], default=1.0)
-        for (K11, K12, _), c in zip(ends, cs):                      # -N(P) - (theta' c / scale + mu) I
-            c = c / self.theta_scale
-            top = np.einsum("ki,lkj->lij", K11, B)
-            top = top + top.transpose(0, 2, 1) + eps * B
-            off = np.einsum("ki,lkj->lij", K12, B)                  # K12' B_l
-            N = np.empty((nb, two, two))
-            N[:, :n, :n], N[:, :n, n:], N[:, n:, :n], N[:, n:, n:] = top, off, off.transpose(0, 2, 1), -B
-            cone(-N, -c * eye_2, -mu * eye_2, r2, c2, w2)
-        self._finish()
-
-    def _start(self, B: np.ndarray):
-        """Begin the data with the cone ``I - P``; returns ``cone(Ml, Mt, M0, rows, cols, weights)``, which
-        appends ``M0 + sum_l x_l Ml[l] + theta Mt >= 0`` in svec form."""
-        n, nb = self.n, B.shape[0]
-        self._blocks, self._rhs, self._cone_list = [], [], []
-
-        def cone(Ml: np.ndarray, Mt: np.ndarray, M0: np.ndarray, rr, cc, ww) -> None:
-            A = np.empty((rr.size, self.n_vars))
-            A[:, :nb] = -(Ml[:, rr, cc] * ww).T
-            A[:, nb] = -Mt[rr, cc] * ww
-            self._blocks.append(A)
-            self._rhs.append(M0[rr, cc] * ww)
-            self._cone_list.append(clarabel.PSDTriangleConeT(int(Mt.shape[0])))
-
-        cone(-B, np.zeros((n, n)), np.eye(n), *svec_pairs(n))      # I - P
-        return cone
-
-    def _finish(self) -> None:
-        self._A = sp.csc_matrix(np.vstack(self._blocks))
-        self._b = np.concatenate(self._rhs)
-        self._cones = self._cone_list
-        self._q = np.zeros(self.n_vars)
+    def _setup(self, u: _Unknowns, claims) -> None:
+        self._u, self.n, self.n_vars, self.theta_scale = u, u.n, u.n_vars, u.theta_scale
+        self._data = conic_data([Bound("I - P", np.eye(u.n) - u.P), *claims], u.n_vars)
+        self._q = np.zeros(u.n_vars)
         self._q[-1] = -1.0                                          # max theta
-        self._P = sp.csc_matrix((self.n_vars, self.n_vars))
-        del self._blocks, self._rhs, self._cone_list
+        self._P = sp.csc_matrix((u.n_vars, u.n_vars))
 
     def unpack(self, x: np.ndarray) -> tuple[np.ndarray, float]:
         """``(P, theta)`` of a solution vector."""
-        P = np.zeros((self.n, self.n))
-        P[self._rows, self._cols] = x[:-1]
-        P[self._cols, self._rows] = x[:-1]
-        return P, float(x[-1]) / self.theta_scale
+        return self._u.unpack(x)
 
     def solve(self, block: str, retries: tuple[dict, ...] = RETRY_SETTINGS
               ) -> tuple[SolveOutcome, tuple[np.ndarray, float] | None]:
-        """Solve (Clarabel settings tried in turn, :func:`~._clarabel.solve_clarabel`); the outcome and
+        """Solve (Clarabel settings tried in turn, :func:`~.core._clarabel.solve_clarabel`); the outcome and
         ``(P, theta)`` when the solver returned a point (optimal or inaccurate)."""
-        out, x = solve_clarabel(self._P, self._q, self._A, self._b, self._cones, block, retries)
+        d = self._data
+        out, x = solve_clarabel(self._P, self._q, d.A, d.b, list(d.cones), block, retries)
         if x is None or not np.all(np.isfinite(x)):
             return out, None
         return out, self.unpack(x)
@@ -132,11 +122,11 @@ class LiftedSDP:
         1e-7 against 1e-8), while a feasibility problem with ``theta_min`` below the optimum has an interior
         and is solved to full accuracy.  Its point is a candidate like any other (rechecked by the caller).
         """
-        row = sp.csc_matrix(([-1.0], ([0], [self.n_vars - 1])), shape=(1, self.n_vars))
-        A = sp.vstack([self._A, row], format="csc")
-        b = np.concatenate([self._b, [-float(theta_min) * self.theta_scale]])
-        cones = [*self._cones, clarabel.NonnegativeConeT(1)]
-        out, x = solve_clarabel(self._P, np.zeros(self.n_vars), A, b, cones, block, retries)
+        d = self._data
+        extra = conic_data([Bound("theta >= theta_min", self._u.theta - float(theta_min))], self.n_vars)
+        A = sp.vstack([d.A, extra.A], format="csc")
+        b = np.concatenate([d.b, extra.b])
+        out, x = solve_clarabel(self._P, np.zeros(self.n_vars), A, b, [*d.cones, *extra.cones], block, retries)
         if x is None or not np.all(np.isfinite(x)):
             return out, None
         return out, self.unpack(x)
@@ -144,8 +134,8 @@ class LiftedSDP:
 
 class PointSDP(LiftedSDP):
     """The max-theta SDP on point LMIs in their ``n x n`` form, no Schur complement (``P`` enters
-    ``Gamma' P Gamma`` linearly): per point ``h``, ``-(Psi'P + P Psi + h Psi'P Psi + eps P) - (theta c + mu) I
-    >= 0`` (``= -((Gamma(h)'P Gamma(h) - P)/h + eps P)``), and ``I - P >= 0``.
+    ``Gamma' P Gamma`` linearly): per point ``h``, :func:`~._lifted_claims.point_claim` with the weight
+    ``theta`` and the margin ``mu I``, and ``I - P >= 0``.
 
     Only a source of ``P`` for the numpy covering (:mod:`~hai_analysis.certify._lifted_cover`), which proves
     the ``2n``-row bounded LMIs: cones of ``n`` rows instead of ``2n`` cut the solve of the 30-state loop
@@ -160,15 +150,9 @@ class PointSDP(LiftedSDP):
     """
 
     def __init__(self, points, n: int, eps: float, mu: float):
-        B, self._rows, self._cols = _basis(n)
-        self.n, self.n_vars = n, B.shape[0] + 1
-        rn, cn, wn = svec_pairs(n)
-        eye = np.eye(n)
-        cone = self._start(B)
-        cs = [float(c) for _, _, c in points]
-        self.theta_scale = max([c for c in cs if c > 0], default=1.0)
-        for (Psi, h, _), c in zip(points, cs):
-            PB = np.einsum("ki,lkj->lij", Psi, B)                   # Psi' B_l
-            M = PB + PB.transpose(0, 2, 1) + float(h) * np.einsum("lij,jk->lik", PB, Psi) + eps * B
-            cone(-M, -(c / self.theta_scale) * eye, -mu * eye, rn, cn, wn)
-        self._finish()
+        points = list(points)
+        u = _Unknowns(n, _scale(c for _, _, c in points))
+        margin = mu * np.eye(n)
+        claims = [point_claim(f"point h = {float(h):.6g}", Psi, float(h), float(c), u.P, u.theta, eps, AFFINE,
+                              margin) for Psi, h, c in points]
+        self._setup(u, claims)

@@ -41,7 +41,7 @@ import numpy as np
 from ._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, _phis, affine_ends, cell_c2, cell_ends, cell_local,
                       cover, lifted_cells, lifted_lmis, lifted_margins)
 from ._lifted_coords import LiftedCoordinates, balanced_data, lifted_coordinates, lifted_similarity, time_unit
-from ._clarabel import RETRY_SETTINGS
+from .core._clarabel import RETRY_SETTINGS
 from ._lifted_cover import cover_interval
 from ._lifted_sdp import LiftedSDP, PointSDP
 from .core._status import CertificateStatus

@@ -23,7 +23,7 @@ import numpy as np
 from scipy.linalg import matrix_balance, solve_continuous_are
 
 from ._hinf import normalised_realisation
-from .core import FLOAT, SDP, Algebra, MatrixClaim, float_margins, sdp_constraints
+from .core import FLOAT, SDP, Algebra, Bound, MatrixClaim, float_margins, sdp_constraints
 from .core._status import CertificateStatus, Margin, SolveOutcome, solve_problem
 
 __all__ = ["brl_matrix", "closed_form_claims", "brl_claims", "l_bound_claim", "bounded_real_gamma", "certify_brl", "riccati_brl", "BRLResult", "balancing"]
@@ -127,8 +127,9 @@ def certify_brl(A, B, C, gamma: float) -> BRLResult:
     n = A.shape[0]
     P = cp.Variable((n, n), symmetric=True)
     t = cp.Variable()
-    prob = cp.Problem(cp.Maximize(t), [*sdp_constraints(brl_claims(An, Bn, Cn, P, gn, SDP, margin=t)),
-                                       P << P_MAX * np.eye(n), t <= 1.0])
+    bound = Bound("P <= P_MAX I", P_MAX * np.eye(n) - P)
+    prob = cp.Problem(cp.Maximize(t), [*sdp_constraints([*brl_claims(An, Bn, Cn, P, gn, SDP, margin=t), bound]),
+                                       t <= 1.0])
     out = solve_problem(prob, "bounded-real LMI")
     if out.status is not CertificateStatus.CERTIFIED:
         return BRLResult(out.status, out.reason, None, (), out.solve_time)

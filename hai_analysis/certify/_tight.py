@@ -45,8 +45,9 @@ import numpy as np
 from .._errors import ParameterError
 from ._hinf import balance_diagonal
 from ._loop import LinearLoop
-from .core import FLOAT, Algebra, MatrixClaim, float_margins
+from .core import float_margins
 from .core._status import CertificateStatus, Margin, NumericalError, SolveOutcome
+from ._tight_claims import tight_claims
 from ._tight_sdp import TightSDP, cascade_basis
 
 __all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "tight_claims", "TIMERS", "reduced_rows",
@@ -91,27 +92,6 @@ class TightSolution:
     P: tuple[np.ndarray, ...] | None
     margins: tuple[Margin, ...]
     solve_time: float
-
-
-def tight_claims(loop: LinearLoop, P, h, timer: str = "elapsed", alg: Algebra = FLOAT) -> list[MatrixClaim]:
-    """Every inequality of a tight certificate (module docstring), stated once, in the algebra ``alg``.
-
-    ``P_k > 0``; ``-(+-dP/deta + F'P + PF)`` at both ends of each segment (written so that every claim reads
-    ``> 0``); the jump matrices.  ``h = tau / N``; ``F``, ``J`` are the loop's (exact in :data:`EXACT`).
-    """
-    F, J = loop.flow_matrix(alg), alg.mat(loop.jump_matrix())
-    N = len(P) - 1
-    out = [MatrixClaim(f"P({k}) > 0", P[k]) for k in range(N + 1)]
-    for k in range(N):
-        dP = (P[k + 1] - P[k]) / h
-        if timer != "elapsed":
-            dP = -dP
-        for end, Q in (("start", P[k]), ("end", P[k + 1])):
-            out.append(MatrixClaim(f"flow segment {k} {end}", -(dP + F.T @ Q + Q @ F)))
-    for k in range(1, N + 1):
-        jm = P[k] - J.T @ P[0] @ J if timer == "elapsed" else P[0] - J.T @ P[k] @ J
-        out.append(MatrixClaim(f"jump at eta_{k}", jm))
-    return out
 
 
 def tight_margins(loop: LinearLoop, P, tau: float, timer: str = "elapsed") -> tuple[Margin, ...]:

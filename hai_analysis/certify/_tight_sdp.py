@@ -4,17 +4,17 @@ The problem is the one of :mod:`hai_analysis.certify._tight` in balanced, time-n
 (``Fn = T^-1 F T / omega``, time ``s = eta / tau`` on ``[0, 1]``, parameter ``tau_n = tau omega``):
 
 * variables: the upper triangles of ``P_0 .. P_N`` (``P_0`` without its ``x``-``e`` block, which is
-  structurally zero: ``n p`` fewer variables and ``P_0`` is block diagonal) and ``s``;
-* ``P_k - I >= 0`` and ``s I - P_k >= 0`` (for ``P_0`` one cone per diagonal block);
-* on each segment, at both ends ``Q``: ``-(sign N (P_k+1 - P_k) + tau_n (Fn'Q + Q Fn)) - tau_n I >= 0``;
-* jumps: ``(1 - mu_k) P_k - J'P_0 J >= 0`` (elapsed) or ``P_0 - J'P_k J - mu_k P_k >= 0`` (remaining),
-  ``mu_k = JUMP_MARGIN k / N``;
-* objective ``min s`` (the condition number of the ``P_k``).
+  structurally zero: ``n p`` fewer variables) and ``s``;
+* the claims of :func:`~._tight_claims.tight_family` (``h = tau_n / N``) with the search's strictness
+  ``P_k - I >= 0``, flow claim ``- I >= 0`` (times ``tau_n``: ``-(sign N (P_k+1 - P_k) + tau_n (Fn'Q + Q Fn))
+  - tau_n I >= 0``), jumps ``(1 - mu_k) P_k - J'P_0 J >= 0`` (elapsed) or ``P_0 - J'P_k J - mu_k P_k >= 0``
+  (remaining), ``mu_k = JUMP_MARGIN k / N``;
+* the bounds ``s I - P_k >= 0`` and the objective ``min s`` (the condition number of the ``P_k``).
 
-Every cone is a :class:`clarabel.PSDTriangleConeT` in Clarabel's ``svec`` form (upper triangle by
-columns, off-diagonal entries times ``sqrt 2``).  The constraint matrix is ``A0 + tau_n A1``,
-assembled once from Kronecker forms with :mod:`scipy.sparse`; a solve at another
-``tau`` only recombines the two.  The data take ``O(N d^3)`` entries for dense ``F``; Clarabel's KKT
+Every cone is a :class:`clarabel.PSDTriangleConeT` in Clarabel's ``svec`` form, written by
+:func:`~hai_analysis.certify.core.conic_data` from the claims, so the SDP and the recheck read one list.
+The constraint matrix is affine in ``tau_n``, assembled once at two values; a solve at another ``tau`` only
+recombines the two.  The data take ``O(N d^3)`` entries for dense ``F``; Clarabel's KKT
 system adds a dense block of ``(d (d + 1) / 2)^2`` entries per cone and its fill, which dominates (see the
 tight paragraph of ``docs/certify.md``).
 
@@ -26,12 +26,12 @@ so statuses map exactly as for a cvxpy solve (inaccurate never certifies).
 
 from __future__ import annotations
 
-import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ._clarabel import CLARABEL_STATUS_TO_CVXPY, DIRECT_SOLVE_METHOD, solve_clarabel, svec_index
-from ._clarabel import svec_rows as _svec_rows
+from ._tight_claims import TightStrictness, tight_family
+from .core import AFFINE, AffineMatrix, Bound, ConicData, ConicLine, conic_data
+from .core._clarabel import CLARABEL_STATUS_TO_CVXPY, DIRECT_SOLVE_METHOD, solve_clarabel, svec_index
 from .core._status import CertificateStatus, SolveOutcome
 
 __all__ = ["TightSDP", "CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "svec_index", "cascade_basis"]
@@ -78,6 +78,12 @@ class _Layout:
 class TightSDP:
     """Clarabel data of the tight SDP for one normalised loop; :meth:`solve` at any ``tau_n``.
 
+    The cones are :func:`~._tight_claims.tight_family` read with affine unknowns (the ``P_k`` of
+    :class:`_Layout`) and :class:`~._tight_claims.TightStrictness` margins ``I``, ``I`` and
+    ``jump_margin``, plus the bounds ``s I - P_k >= 0`` of the objective.  The flow claims carry the weight
+    ``tau_n``, so the data are affine in ``tau_n``: assembled at ``tau_n = 1`` and ``2`` and recombined
+    (:class:`~hai_analysis.certify.core.ConicLine`).
+
     Parameters
     ----------
     Fn : ndarray, shape (d, d)
@@ -96,66 +102,26 @@ class TightSDP:
 
     def __init__(self, Fn: np.ndarray, J: np.ndarray, n: int, segments: int, timer: str, jump_margin: float):
         d, N = Fn.shape[0], int(segments)
-        self.layout = _Layout(d, n, N)
-        self._rows0, self._rows1, self._c0, self._c1, self._cones, self.cone_sizes = [], [], [], [], [], []
-        E = [self.layout.expand(k) for k in range(N + 1)]
-        self._add_bounds(E, d, n)
-        S = _svec_rows(d)
-        sI = S @ np.eye(d).reshape(-1, order="F")
-        zero = np.zeros_like(sI)
-        eye_d, Ft = sp.identity(d, format="csr"), sp.csr_matrix(Fn.T)
-        lyap = (sp.kron(eye_d, Ft) + sp.kron(Ft, eye_d)).tocsr()           # vec(Fn'Q + Q Fn)
-        jtj = sp.kron(sp.csr_matrix(J.T), sp.csr_matrix(J.T)).tocsr()       # vec(J'Q J)
-        sign = 1.0 if timer == "elapsed" else -1.0
-        for k in range(N):                  # -(sign N (P_k+1 - P_k) + tau_n L(Q)) - tau_n I >= 0, Q at both ends
-            dP = S @ (sign * N * (E[k + 1] - E[k]))
-            for idx in (k, k + 1):
-                self._add(dP, S @ (lyap @ E[idx]), zero, -sI, d)
-        for k in range(1, N + 1):
-            mu = jump_margin * k / N
-            jm = (1.0 - mu) * E[k] - jtj @ E[0] if timer == "elapsed" else E[0] - jtj @ E[k] - mu * E[k]
-            self._add(-(S @ jm), None, zero, zero, d)
-        self._A0 = sp.vstack(self._rows0, format="csc")
-        self._A1 = sp.vstack(self._rows1, format="csc")
-        self._b0, self._b1 = np.concatenate(self._c0), np.concatenate(self._c1)
-        del self._rows0, self._rows1, self._c0, self._c1
-        self._q = np.zeros(self.layout.n_vars)
-        self._q[self.layout.s_index] = 1.0
-        self._P = sp.csc_matrix((self.layout.n_vars, self.layout.n_vars))
-        self.n_rows = self._b0.size
+        self.layout = lay = _Layout(d, n, N)
+        P = [AffineMatrix.variable(lay.expand(k), (d, d)) for k in range(N + 1)]
+        s = AffineMatrix.scalar(lay.s_index, lay.n_vars)
+        bounds = [Bound(f"s I - P({k})", AFFINE.eye(d, s) - P[k]) for k in range(N + 1)]
+        strict = TightStrictness(positivity=1.0, flow=1.0, jump=jump_margin)
 
-    def _add(self, M0, M1, c0, c1, size: int) -> None:
-        """Cone ``b - A x`` in ``PSDTriangleConeT(size)`` with ``A = M0 + tau_n M1``, ``b = c0 + tau_n c1``."""
-        z = sp.csr_matrix((size * (size + 1) // 2, self.layout.n_vars))
-        self._rows0.append(z if M0 is None else sp.csr_matrix(M0))
-        self._rows1.append(z if M1 is None else sp.csr_matrix(M1))
-        self._c0.append(c0)
-        self._c1.append(c1)
-        self._cones.append(clarabel.PSDTriangleConeT(size))
-        self.cone_sizes.append(size)
+        def data(tau_n: float) -> ConicData:
+            return conic_data([*tight_family(Fn, J, P, tau_n / N, timer, AFFINE, strict), *bounds], lay.n_vars)
 
-    def _add_bounds(self, E: list, d: int, n: int) -> None:
-        """``P_k - I >= 0`` and ``s I - P_k >= 0``; for ``P_0`` one pair per diagonal block."""
-        e_s = sp.csr_matrix(([1.0], ([0], [self.layout.s_index])), shape=(1, self.layout.n_vars))
-        for k, Ek in enumerate(E):
-            parts = [np.arange(n), np.arange(n, d)] if k == 0 else [np.arange(d)]
-            for sel in parts:
-                size = sel.size
-                if size == 0:
-                    continue
-                Ssub = _svec_rows(size)
-                vec_sel = (sel[:, None] + sel[None, :] * d).reshape(-1, order="F")
-                Pk = Ssub @ Ek[vec_sel]
-                vI = Ssub @ np.eye(size).reshape(-1, order="F")
-                zero = np.zeros_like(vI)
-                self._add(-Pk, None, -vI, zero, size)                                   # P - I
-                self._add(Pk - sp.csr_matrix(vI[:, None]) @ e_s, None, zero, zero, size)   # s I - P
+        self._line = ConicLine(data(1.0), data(2.0), 1.0, 2.0)
+        self.cone_sizes = list(self._line.sizes)
+        self._q = np.zeros(lay.n_vars)
+        self._q[lay.s_index] = 1.0
+        self._P = sp.csc_matrix((lay.n_vars, lay.n_vars))
+        self.n_rows = int(sum(k * (k + 1) // 2 for k in self.cone_sizes))
 
     def solve(self, tau_n: float, block: str) -> tuple[SolveOutcome, list[np.ndarray] | None]:
         """Solve at ``tau_n``; the outcome (mapped status) and the ``P_k`` (normalised coordinates) if optimal."""
-        A = (self._A0 + float(tau_n) * self._A1).tocsc()
-        b = self._b0 + float(tau_n) * self._b1
-        out, x = solve_clarabel(self._P, self._q, A, b, self._cones, block)
+        data = self._line.at(tau_n)
+        out, x = solve_clarabel(self._P, self._q, data.A, data.b, list(data.cones), block)
         if out.status is CertificateStatus.CERTIFIED:
             return out, self.layout.unpack(x)
         return out, None

@@ -10,7 +10,13 @@ called with
   (:func:`float_margins`, scale-aware eigenvalues with a relative safety margin);
 * :data:`EXACT` (:class:`~.ExactMatrix`, the stored floats taken as the rationals they are, and rational
   scalars such as ``N / tau`` formed exactly), gives proofs (:func:`exact_proofs`: the verified Cholesky
-  test on the exact matrix, at any size).
+  test on the exact matrix, at any size);
+* :data:`~._affine.AFFINE` (:class:`~._affine.AffineMatrix`, affine maps of a decision vector), gives the data
+  of an SDP assembled for Clarabel without cvxpy (:func:`~._conic.conic_data`), for the methods whose SDPs
+  are too large for cvxpy's canonicalisation.
+
+A search may add :class:`Bound` constraints that are not claims (a normalisation, an objective's epigraph):
+they shape the search, nothing is claimed or rechecked about them.
 
 So building, rechecking and verifying cannot drift apart: there is one list.  :func:`judge` turns
 margins or proofs into the first failing claim, or None.
@@ -28,7 +34,7 @@ import numpy as np
 from ._exact import ExactMatrix, PDProof, verified_positive_definite
 from ._status import LMI_SAFETY_REL, Margin, margin_of
 
-__all__ = ["Algebra", "FLOAT", "SDP", "EXACT", "MatrixClaim", "ScalarClaim", "sdp_constraints",
+__all__ = ["Algebra", "FLOAT", "SDP", "EXACT", "MatrixClaim", "ScalarClaim", "Bound", "sdp_constraints",
            "float_margins", "exact_proofs", "judge", "ClaimProof"]
 
 
@@ -46,7 +52,7 @@ class Algebra:
         return np.asarray(M, dtype=float)
 
     def eye(self, n: int, scale=1.0):
-        """``scale * I``."""
+        """``scale * I`` (``scale`` a scalar of this algebra)."""
         return float(scale) * np.eye(n)
 
     def zeros(self, rows: int, cols: int):
@@ -87,6 +93,9 @@ class _SDPAlgebra(Algebra):
 
     def sym(self, M):
         return 0.5 * (M + M.T)
+
+    def eye(self, n: int, scale=1.0):
+        return scale * np.eye(n) if isinstance(scale, cp.Expression) else float(scale) * np.eye(n)
 
 
 class _ExactAlgebra(Algebra):
@@ -130,13 +139,26 @@ class MatrixClaim:
     """``matrix > 0`` (its symmetric part), named.
 
     ``sdp_margin`` is what the search subtracts before asking ``>> 0`` (a strictness term: ``c I`` or
-    ``c P``; None for none), and ``rel`` the relative safety margin of the floating-point recheck.
+    ``c P``; None for none), ``weight`` a positive number the search multiplies the result by (scaling only:
+    a claim times ``tau`` can be affine in ``tau``, see :class:`~hai_analysis.certify._tight_sdp.TightSDP`),
+    and ``rel`` the relative safety margin of the floating-point recheck.  The recheck and the proofs read
+    ``matrix`` alone.
     """
 
     name: str
     matrix: Any
     sdp_margin: Any = None
     rel: float | None = None
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
+class Bound:
+    """``matrix >= 0`` (its symmetric part) asked of the search only: a normalisation or an objective's
+    epigraph (``P <= p_max I``, ``s I - P >= 0``).  Nothing is claimed about it, so nothing rechecks it."""
+
+    name: str
+    matrix: Any
 
 
 @dataclass(frozen=True)
@@ -164,7 +186,7 @@ class ClaimProof:
 
 
 def sdp_constraints(claims) -> list:
-    """cvxpy constraints of claims built with :data:`SDP`.
+    """cvxpy constraints of claims (and :class:`Bound` entries) built with :data:`SDP`.
 
     A scalar claim on an expression cvxpy knows to be nonnegative (a variable declared ``nonneg``, or an entry
     of one) needs no constraint; on another expression it becomes ``>= 0``; on a constant it is not a
@@ -177,8 +199,11 @@ def sdp_constraints(claims) -> list:
                 out.append(c.value >= 0)
             continue
         M = SDP.sym(c.matrix)
-        if c.sdp_margin is not None:
-            M = M - c.sdp_margin
+        if isinstance(c, MatrixClaim):
+            if c.sdp_margin is not None:
+                M = M - c.sdp_margin
+            if c.weight != 1:
+                M = float(c.weight) * M
         out.append(M >> 0)
     return out
 

@@ -20,7 +20,7 @@ SDP_SOLVER = "CLARABEL"
 #: and closed-form/tight LMIs).  One: on these SDPs (many small PSD cones) a second thread costs more CPU than
 #: it saves wall time (a 6x6 two-timer solve of linear_hai: 4.7 s CPU and wall with one thread, 7.3-7.8 s CPU
 #: and 5.4-6.0 s wall with two), and parallel test workers or Dask processes already use the cores.  The SDPs
-#: assembled for Clarabel directly (:mod:`hai_analysis.certify._clarabel`: lifted and tight, large dense
+#: assembled for Clarabel directly (:mod:`hai_analysis.certify.core._clarabel`: lifted and tight, large dense
 #: cones) keep Clarabel's default, as measured in ``benchmarks/loop_size.json``.
 CLARABEL_THREADS = 1
 #: A recomputed LMI margin must exceed this, relative to ||M||_2 of the asserted matrix (no absolute floor:

@@ -19,7 +19,7 @@ import cvxpy.settings as cps
 import numpy as np
 import scipy.sparse as sp
 
-from .core._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome, describe_settings, worth_retrying
+from ._status import CVXPY_STATUS_TABLE, CertificateStatus, SolveOutcome, describe_settings, worth_retrying
 
 __all__ = ["CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "SQRT2", "svec_index", "svec_pairs", "svec_rows",
            "solve_clarabel", "solve_once", "RETRY_SETTINGS"]
