@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import shutil
 import tempfile
 from contextlib import contextmanager
@@ -110,6 +111,21 @@ def check_out_folder(out: str | os.PathLike[str], names=(), option: str = "--out
             if (out / name).is_dir():
                 raise _refuse(f"{out / name} is a folder, where this run writes a file",
                               f"move it away or choose another {option}")
+            _check_regular(out / name, option)
+
+
+def _check_regular(path: Path, option: str) -> None:
+    """Refuse an existing output that is not a regular file (a device, FIFO or socket; also behind a symlink):
+    writing would replace the node (``/dev/null`` as root) or block, and ``--force`` does not change that."""
+    if not os.path.lexists(path):
+        return
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:                 # a dangling symlink: replaced by the new file like any file
+        return
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise _refuse(f"{option} {path} is not a regular file (a device, FIFO or socket)",
+                      f"give the path of a regular file or folder as {option}")
 
 
 #: The data files by which each command's output folder is recognised (its figures are not listed).
@@ -174,6 +190,7 @@ def check_out_file(path: str | os.PathLike[str], *, force: bool, option: str = "
     path = Path(os.path.abspath(path))
     if path.is_dir():
         raise _refuse(f"{option} {path} is a folder", f"give a file name as {option}")
+    _check_regular(path, option)
     if os.path.lexists(path) and not force:
         raise _refuse(f"{option} {path} exists", f"pass --force to replace it, or choose another {option}")
     _check_parent(path, option)

@@ -22,11 +22,10 @@ from ._cli_common import EXIT_NEGATIVE
 from ._cli_common import emit as _emit
 from ._cli_common import exit_status
 from ._cli_common import fail as _fail
-from ._cli_common import progress_bar, quiet_option
+from ._cli_common import OutPath, progress_bar, quiet_option, say
 from ._cli_models import is_file_model as _is_file_model
 from ._cli_models import is_model_file as _is_model_file
 from ._cli_models import linear as _linear
-from ._cli_models import not_a_loop_file_certificate as _not_a_loop_file_certificate
 from ._errors import HaiError
 from ._input import MAX_TAU
 
@@ -63,7 +62,7 @@ def _check_cost(lin, methods, max_memory: str | None, quiet: bool, as_json: bool
                 f"another --method (closed-form needs {estimate_linear_cost(lin.n_states, 'closed-form').summary()}),"
                 " a machine with more memory, or a larger --max-memory if you know the estimate is too high")
         if est.cpu_seconds > COST_NOTE_CPU_S and not (quiet or as_json):
-            click.echo(f"note: {lin.name}, {m} method: {est.summary()}", err=True)
+            say(f"note: {lin.name}, {m} method: {est.summary()}", err=True)
 
 
 def _large_loop_note(lin, methods, quiet: bool, as_json: bool) -> None:
@@ -74,7 +73,7 @@ def _large_loop_note(lin, methods, quiet: bool, as_json: bool) -> None:
 
     rows = reduced_rows(lin)
     if TIGHT_FULL_GRID_MAX_ROWS < rows <= TIGHT_MAX_ROWS:
-        click.echo(f"note: the tight method's SDP for {lin.name} has {rows} rows (above {TIGHT_FULL_GRID_MAX_ROWS}): "
+        say(f"note: the tight method's SDP for {lin.name} has {rows} rows (above {TIGHT_FULL_GRID_MAX_ROWS}): "
                    f"P(eta) on {default_segments(rows)} segments; each solve takes about a minute (30 states: "
                    "7.5 minutes in all on a 2-core machine)", err=True)
 
@@ -228,7 +227,7 @@ def register(main: click.Group) -> None:
     @click.option("--tau", type=float, default=None, help="Check this tau for every sampler [s].")
     @click.option("--tau-p", type=float, default=None, help="Requested tau of the plant sampler [s].")
     @click.option("--tau-c", type=float, default=None, help="Requested tau of the commander sampler [s].")
-    @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    @click.option("--out", type=OutPath(dir_okay=False, path_type=Path), default=None,
                   help="Write the certificate (JSON) here; an existing file only with --force.")
     @click.option("--force", is_flag=True, help="Replace an existing --out file.")
     @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON.")
@@ -364,22 +363,12 @@ def register(main: click.Group) -> None:
 
         MODEL: a linear loop file (needed for certificates of loop files), or the built-in model the
         certificate names (optional: it is rebuilt from the certificate's record)."""
-        from .certify import load_certificate, verify
-        from .library import verify_builtin
+        from ._cli_models import verification
+        from .certify import load_certificate
 
         try:
             c = load_certificate(cert)
-            if model is not None and _is_file_model(model):
-                lin = _linear(model)
-                _not_a_loop_file_certificate(cert, c, model)
-                report = verify(c, lin)
-            else:
-                named = (c.model or {}).get("name") if c.model else None
-                if named is None:
-                    raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
-                if model is not None and model != named and not _is_model_file(model):
-                    raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
-                report = verify_builtin(c, seed=seed, model_file=model if _is_model_file(model) else None)
+            report = verification(cert, c, model, seed)
         except (HaiError, ValueError, ArithmeticError) as exc:
             _fail(exc)
         data = {"accepted": report.accepted, "checks": [{"name": k.name, "passed": k.passed, "detail": k.detail,

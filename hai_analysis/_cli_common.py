@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 import sys
 import time
 import traceback
@@ -56,7 +57,7 @@ def set_output_level(verbose: bool, debug: bool) -> None:
 
 def _traceback(exc: BaseException) -> None:
     if _LEVEL["debug"]:
-        click.echo("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip(), err=True)
+        say("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip(), err=True)
 
 
 def internal_error(exc: BaseException) -> None:
@@ -73,7 +74,7 @@ def internal_error(exc: BaseException) -> None:
     hint = (" (the run ran out of memory: a size limit is missing for this input)"
             if isinstance(exc, MemoryError) else "")
     how = "" if _LEVEL["debug"] else "; run it again as `hai-analysis --debug ...` to see the traceback"
-    click.echo(f"internal error: {type(exc).__name__}: {exc}{hint}. This is a bug in hai-analysis, not a problem "
+    say(f"internal error: {type(exc).__name__}: {exc}{hint}. This is a bug in hai-analysis, not a problem "
                f"with the input: please report it with the command line and its input files{how}.", err=True)
     sys.exit(EXIT_INTERNAL)
 
@@ -86,8 +87,19 @@ class HaiGroup(click.Group):
         start = time.perf_counter()
         try:
             result = super().invoke(ctx)
-        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit,
-                KeyboardInterrupt, GeneratorExit):
+        except click.exceptions.ClickException as exc:
+            exc.message = printable(exc.message)        # usage errors quote names and paths from files
+            raise
+        except KeyboardInterrupt:
+            # Ctrl-C in a command that does not say more itself (validate and sweep say what they kept): exit
+            # 130 like a shell, not click's "Aborted!" with 1, which the exit-code contract reads as a negative
+            # outcome.  Outputs are published atomically at the end, so an interrupted run wrote none.
+            from .validate import EXIT_INTERRUPTED
+
+            say(f"interrupted: {ctx.invoked_subcommand or ctx.info_name} stopped before publishing any output",
+                err=True)
+            sys.exit(EXIT_INTERRUPTED)
+        except (click.exceptions.Exit, click.exceptions.Abort, SystemExit, GeneratorExit):
             raise
         except Exception as exc:       # noqa: BLE001 - the point: nothing escapes as a bare traceback
             internal_error(exc)
@@ -106,10 +118,10 @@ def fail(exc: Exception) -> None:
 
     _traceback(exc)
     if isinstance(exc, (NumericalError, ArithmeticError)):
-        click.echo(f"internal error: {exc}. This is a numerical failure on valid input, not a problem with it; "
+        say(f"internal error: {exc}. This is a numerical failure on valid input, not a problem with it; "
                    "please report it with the command and the input files.", err=True)
         sys.exit(EXIT_INTERNAL)
-    click.echo(f"error: {exc}", err=True)
+    say(f"error: {exc}", err=True)
     sys.exit(EXIT_BAD_INPUT)
 
 
@@ -118,6 +130,16 @@ def exit_status(certified: bool, status_value: str) -> int:
     if certified:
         return 0
     return EXIT_INTERNAL if status_value == "numerical_error" else EXIT_NEGATIVE
+
+
+class OutPath(click.Path):
+    """The path of an ``--out`` option: like :class:`click.Path`, and an empty value is refused (it would name the
+    working folder, and every command's outputs would land beside the user's own files)."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and not value.strip():
+            self.fail("an empty path names the working folder; give a file or folder name (e.g. out/run)", param, ctx)
+        return super().convert(value, param, ctx)
 
 
 def quiet_option(fn):
@@ -132,6 +154,24 @@ def progress_bar(desc: str, quiet: bool, as_json: bool, unit: str = "step"):
     return Progress(desc, unit=unit, disable=quiet or as_json)
 
 
+#: Control characters a file's strings could use to drive a terminal (ESC sequences, BEL, backspace, C1 codes):
+#: everything in C0 but newline and tab, DEL and C1.  Carriage return is included (it overwrites a line).
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def printable(text) -> str:
+    """``text`` with every terminal control character escaped (``\\x1b``, ``\\x07``, ...); newlines and tabs kept.
+
+    Every string the commands print may hold names, descriptions or reasons read from files, so every line
+    goes through here (:func:`say`)."""
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", str(text))
+
+
+def say(text, err: bool = False) -> None:
+    """``click.echo`` of :func:`printable` text (the only way the commands print)."""
+    click.echo(printable(text), err=err)
+
+
 def emit(data: dict, as_json: bool, text: str) -> None:
-    """Print ``data`` as JSON or ``text``."""
-    click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+    """Print ``data`` as JSON (control characters are escaped by JSON itself) or ``text``."""
+    say(json.dumps(data, indent=1, default=float) if as_json else text)

@@ -24,7 +24,7 @@ import click
 from ._atomic import check_not_another_run, check_out_folder, staged_folder
 from ._cli_common import EXIT_NEGATIVE
 from ._cli_common import fail as _fail
-from ._cli_common import progress_bar, quiet_option
+from ._cli_common import OutPath, progress_bar, quiet_option, say
 from ._errors import HaiError
 from ._input import MAX_HORIZON
 
@@ -51,7 +51,7 @@ def _interrupted(what: str) -> None:
     """Ctrl-C: say what is kept and exit with :data:`~hai_analysis.validate._outdir.EXIT_INTERRUPTED` (no traceback)."""
     from .validate import EXIT_INTERRUPTED
 
-    click.echo(f"interrupted: {what}", err=True)
+    say(f"interrupted: {what}", err=True)
     sys.exit(EXIT_INTERRUPTED)
 
 
@@ -59,7 +59,7 @@ def _announcer(bar):
     """Print the cost estimate on standard error where the progress bar is shown (not with --json, --quiet)."""
     def announce(estimate) -> None:
         if bar.shown:
-            click.echo(estimate.message(), err=True)
+            say(estimate.message(), err=True)
 
     return announce
 
@@ -68,7 +68,7 @@ def _show_part_warnings(caught, category) -> None:
     """The discarded part files as a line of their own on standard error; other warnings as usual."""
     for w in caught:
         if issubclass(w.category, category):
-            click.echo(f"warning: {w.message}", err=True)
+            say(f"warning: {w.message}", err=True)
         else:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
@@ -80,7 +80,7 @@ def register(main: click.Group) -> None:
     @click.argument("spec", type=click.Path(exists=True, dir_okay=False, path_type=Path))
     @click.option("--scheduler", default=None, metavar="ADDRESS",
                   help="Address of an existing Dask scheduler (tcp://host:port); default: a local cluster.")
-    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/sweep"),
+    @click.option("--out", "out_dir", type=OutPath(file_okay=False, path_type=Path), default=Path("out/sweep"),
                   show_default=True, help="Folder for runs.parquet, spec.json and the resumable part files.")
     @click.option("--no-progress", is_flag=True, help="Do not show the progress bar (as --quiet).")
     @click.option("--json", "as_json", is_flag=True, help="Print the summary table as JSON.")
@@ -114,10 +114,10 @@ def register(main: click.Group) -> None:
         _show_part_warnings(caught, PartFileWarning)
         summary = result.summary()
         if as_json:
-            click.echo(summary.to_json(orient="records", indent=1))
+            say(summary.to_json(orient="records", indent=1))
         else:
-            click.echo(summary.to_string())
-            click.echo(f"{len(result.table)} runs in {out_dir / 'runs.parquet'}")
+            say(summary.to_string())
+            say(f"{len(result.table)} runs in {out_dir / 'runs.parquet'}")
 
     @main.command()
     @click.option("--model", default=None, help="Built-in model (see `hai-analysis models`); default: the first "
@@ -131,7 +131,7 @@ def register(main: click.Group) -> None:
     @click.option("--tol", type=float, default=0.05, show_default=True, help="Bisection resolution [s].")
     @click.option("--horizon", type=float, default=40.0, show_default=True, help="Simulated time per run [s].")
     @click.option("--certified-tau", type=float, default=None, help="Certified tau* for the conservatism ratio.")
-    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/boundary"),
+    @click.option("--out", "out_dir", type=OutPath(file_okay=False, path_type=Path), default=Path("out/boundary"),
                   show_default=True, help="Folder for boundary.csv and boundary.png.")
     @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
     @click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")
@@ -189,7 +189,7 @@ def register(main: click.Group) -> None:
             text = (f"{model}: empirical boundary tau = {res.tau} s (bracket {res.bracket}; varied "
                     f"{', '.join(res.tau_params)}); {res.status}"
                     + (f"; conservatism ratio tau_emp / tau* = {res.conservatism_ratio:.3g}" if certified_tau else ""))
-            click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+            say(json.dumps(data, indent=1, default=float) if as_json else text)
 
 
 #: Files ``validate --out`` writes (together: into a temporary folder beside --out, then moved).
@@ -214,21 +214,23 @@ def validate_command() -> click.Command:
                   help="Simulated time per arc [s]; default 8 s (small gain), max(8 s, 5 tau*) (two timers).")
     @click.option("--falsify", "budget", type=click.IntRange(0, 10 ** 5), default=40, show_default=True,
                   help="Simulations spent by the falsification search (0: none).")
-    @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+    @click.option("--out", "out_dir", type=OutPath(file_okay=False, path_type=Path), default=None,
                   help="Folder for arcs.csv, validation.json and U.png (written together); finished batches of "
                        "arcs are kept there until then, so an interrupted run resumes.")
     @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
     @click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")
+    @click.option("--skip-verify", is_flag=True,
+                  help="Validate without verifying the certificate first (for experts: the report says so).")
     @quiet_option
-    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json, force, quiet):
+    def validate(cert, model, runs, seed, horizon, budget, out_dir, as_json, force, skip_verify, quiet):
         """Hold the certificate CERT against simulated arcs, then try to falsify it.
 
         MODEL: a linear loop file for certificates of loop files (intervals in (0, tau*]; --horizon and
         --falsify do not apply); for built-in models it is optional (rebuilt from the certificate).
-        With --out, an interrupted run (Ctrl-C, a killed process) resumes when the same command is run again."""
+        With --out, an interrupted run (Ctrl-C, a killed process) resumes when the same command is run again.
+        The certificate is verified first (as by ``verify``); one that verify rejects is refused."""
         from ._atomic import atomic_write
-        from ._cli_models import (is_file_model as _is_file_model, is_model_file as _is_model_file, linear as _linear,
-                                  not_a_loop_file_certificate as _not_a_loop_file_certificate, rebuilt as _rebuilt)
+        from ._cli_models import model_of, rebuilt as _rebuilt, verification
         from .certify import load_certificate
         from .validate import falsify_certificate, validate_any
         from .validate import ARC_BATCH
@@ -243,15 +245,13 @@ def validate_command() -> click.Command:
                 raise click.UsageError(f"--horizon must be in (0, {MAX_HORIZON:g}] s (the cap bounds the work of one "
                                        f"arc); got {horizon:g}. Fix: give e.g. --horizon 8")
             c = load_certificate(cert)
-            lin = _linear(model) if model is not None and _is_file_model(model) else None
-            if lin is not None:
-                _not_a_loop_file_certificate(cert, c, model)
-            named = (c.model or {}).get("name") if c.model else None
-            if lin is None and named is None:
-                raise click.UsageError(f"{cert} is a certificate of a loop file: give the loop file as MODEL")
-            if lin is None and model is not None and model != named and not _is_model_file(model):
-                raise click.UsageError(f"{cert} is a certificate of {named!r}, not of {model!r}")
-            model_file = model if _is_model_file(model) else None
+            lin, model_file = model_of(cert, c, model)
+            verified = None if skip_verify else verification(cert, c, model, seed)
+            if verified is not None and not verified.accepted:
+                bad = next(k for k in verified.checks if not k.passed)
+                raise click.UsageError(f"{cert} does not verify (check '{bad.name}': {bad.detail}); a certificate "
+                                       f"that verify rejects proves nothing to validate. Fix: run 'hai-analysis "
+                                       f"verify {cert}' for every check, or give --skip-verify to simulate anyway")
             two = getattr(c, "kind", "") == "two-block-small-gain"
             budget = budget if two else 0
             if out_dir is not None:
@@ -268,13 +268,15 @@ def validate_command() -> click.Command:
                                              model_file=model_file)
                     leftovers.insert(0, parts.folder)
                 bar = stack.enter_context(progress_bar("validate", quiet, as_json, unit="arc"))
-                say = _announcer(bar)
+                announce = _announcer(bar)
                 caught = stack.enter_context(warnings.catch_warnings(record=True))
                 warnings.simplefilter("always", PartFileWarning)
                 report = validate_any(c, lin, runs=runs, seed=seed, horizon=horizon, model_file=model_file,
                                       progress=bar, parts=parts,
-                                      announce=lambda est: say(est.plus(budget, "falsification simulations")))
+                                      announce=lambda est: announce(est.plus(budget, "falsification simulations")))
                 data = report.to_dict()
+                data["verification"] = ("skipped (--skip-verify)" if verified is None
+                                        else f"accepted ({len(verified.checks)} checks)")
                 if budget:
                     loop_pb = _rebuilt(c, model) if model_file else (None, None)
                     data["falsification"] = falsify_certificate(c, *loop_pb, budget=budget, seed=seed,
@@ -300,12 +302,12 @@ def validate_command() -> click.Command:
         except (HaiError, ValueError, ArithmeticError) as exc:
             _fail(exc)
         _show_part_warnings(caught, PartFileWarning)
-        text = report.summary()
+        text = report.summary() + f"\nverification before validation: {data['verification']}"
         if budget:
             f = data["falsification"]
             text += (f"\nfalsification ({f['evaluations']} simulations): best violation {f['violation']:.3e} "
                      f"({'BROKEN' if f['broken'] else 'not broken'})")
-        click.echo(json.dumps(data, indent=1, default=float) if as_json else text)
+        say(json.dumps(data, indent=1, default=float) if as_json else text)
         if not report.passed or (budget and data["falsification"]["broken"]):
             sys.exit(EXIT_NEGATIVE)
 

@@ -26,7 +26,7 @@ from ._atomic import check_not_another_run, check_out_folder, out_lock, staged_f
 from ._cli_common import EXIT_NEGATIVE, HaiGroup, set_output_level
 from ._cli_common import emit as _emit
 from ._cli_common import fail as _fail
-from ._cli_common import progress_bar, quiet_option
+from ._cli_common import OutPath, progress_bar, quiet_option, say
 from ._errors import HaiError
 from ._input import MAX_HORIZON
 
@@ -102,12 +102,12 @@ def models_check(path) -> None:
         text = check_model(path)
     except (HaiError, ValueError, OSError) as exc:
         _fail(exc)
-    click.echo(text)
+    say(text)
 
 
 @models.command("export")
 @click.argument("name")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("--out", type=OutPath(dir_okay=False, path_type=Path), required=True,
               help="Model file (TOML) to write; an existing file only with --force.")
 @click.option("--force", is_flag=True, help="Replace an existing --out file.")
 @click.option("--set", "overrides", multiple=True, metavar="NAME=VALUE",
@@ -132,7 +132,7 @@ def models_export(name, out, force, overrides) -> None:
         atomic_write(out, lambda fh: fh.write(text), binary=False)
     except (HaiError, ValueError, OSError) as exc:
         _fail(exc)
-    click.echo(f"wrote {out} ({name}, the same loop as the built-in model: fingerprint {loop.fingerprint(params)[:12]})")
+    say(f"wrote {out} ({name}, the same loop as the built-in model: fingerprint {loop.fingerprint(params)[:12]})")
 
 
 @main.command()
@@ -147,7 +147,7 @@ def models_export(name, out, force, overrides) -> None:
               help=f"Simulated time [s], at most {MAX_HORIZON:g}; every tau at most the horizon.")
 @click.option("--jump-order", type=click.Choice(["plant-first", "commander-first"]), default="plant-first",
               show_default=True, help="Order of the two successive jumps when both samplers are due.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/simulate"),
+@click.option("--out", "out_dir", type=OutPath(file_okay=False, path_type=Path), default=Path("out/simulate"),
               show_default=True, help="Folder for arc.npz, summary.json and figures.")
 @click.option("--no-figures", is_flag=True, help="Do not write figures.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
@@ -260,7 +260,7 @@ def check_assumptions_cmd(model, overrides, samples, seed, as_json):
 
 
 @main.command()
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out/paper"),
+@click.option("--out", "out_dir", type=OutPath(file_okay=False, path_type=Path), default=Path("out/paper"),
               show_default=True, help="Folder for the figures and report.json.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 @click.option("--force", is_flag=True, help="Write into an --out folder that holds the outputs of another command.")

@@ -171,3 +171,15 @@ def test_the_command_layer_knows_no_model():
     assert len(cli) >= 4
     found = {(p.name, w) for p in cli for w in EXAMPLE_WORDS if w in p.read_text()}
     assert found == set()
+
+
+def test_the_commands_print_only_through_the_escaping_say():
+    """Issue 24: every line the CLI prints goes through ``_cli_common.say`` (control characters escaped), so no
+    command module calls ``click.echo`` or ``print`` itself."""
+    cli = {m: p for m, p in MODULES.items() if m == "hai_analysis.cli" or m.startswith("hai_analysis._cli")}
+    assert "hai_analysis._cli_common" in cli
+    direct = {m for m, p in cli.items() if m != "hai_analysis._cli_common"
+              and re.search(r"\bclick\.echo\(|^\s*print\(", p.read_text(), re.M)}
+    assert direct == set()
+    common = cli["hai_analysis._cli_common"].read_text()
+    assert common.count("click.echo(") == 1           # inside say itself

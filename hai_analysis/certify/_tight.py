@@ -38,7 +38,7 @@ sequences (intervals in ``(0, tau]``) but is not causal for triggering.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -55,6 +55,9 @@ __all__ = ["TightSolution", "tight_feasible", "tight_tau", "tight_margins", "tig
 
 #: Grid segments of P(eta) on [0, tau].
 TIGHT_GRID_SEGMENTS = 12
+#: Normalised ``tau omega`` below which a requested tau that does not solve is certified through a larger one
+#: (the claim is monotone in tau; the fixed relative jump margin makes the SDP infeasible at tiny tau).
+TIGHT_MONOTONE_TAU_N = 0.05
 #: Bisection steps on tau (relative resolution 2**-steps of the bracket).
 TIGHT_BISECTION_STEPS = 9
 #: Jump LMIs ask P(eta_k) - J'P(0)J >= JUMP_MARGIN * (k/N) P(eta_k) (scale-free strictness).
@@ -283,7 +286,19 @@ def tight_feasible(loop: LinearLoop, tau: float, segments: int | None = None,
     if not tau > 0:
         raise ParameterError(f"tau must be > 0; got {tau!r}")
     segments = resolve_segments(loop, segments, timer)[0]
-    return _TightProblem(loop, segments, timer).check_size().solve(tau)
+    prob = _TightProblem(loop, segments, timer).check_size()
+    sol = prob.solve(tau)
+    floor = TIGHT_MONOTONE_TAU_N / prob.omega
+    if sol.status is CertificateStatus.CERTIFIED or tau >= floor:
+        return sol
+    # The claim is monotone in tau: a certificate for intervals in (0, tau'] covers (0, tau] for tau < tau'.
+    # Below tau' omega = TIGHT_MONOTONE_TAU_N the jump margin (fixed, relative) outgrows what the flow allows.
+    up = prob.solve(floor)
+    if up.status is not CertificateStatus.CERTIFIED:
+        return sol
+    return replace(up, reason=f"{up.reason}; certified at tau = {floor:.6g} s, above the requested {tau:.6g} s: "
+                              f"the claim for every interval in (0, {floor:.6g}] contains the one for (0, {tau:.6g}] "
+                              f"(the SDP at the requested tau: {sol.reason})", solve_time=sol.solve_time + up.solve_time)
 
 
 def tight_tau(loop: LinearLoop, tau_max: float, segments: int | None = None, timer: str = "elapsed",
