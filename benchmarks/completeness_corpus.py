@@ -50,7 +50,7 @@ import numpy as np
 
 from hai_analysis._errors import ParameterError
 from hai_analysis.certify import LinearLoop, certify_linear, classic_loops, exact_periodic_limit, random_loop, verify
-from hai_analysis.certify._tight import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, reduced_rows
+from hai_analysis.certify.linear._tight import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, reduced_rows
 
 HERE = Path(__file__).resolve().parent
 METHODS = ("closed-form", "tight", "lifted")

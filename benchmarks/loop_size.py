@@ -7,7 +7,7 @@ seed 0) to a loop file and runs, in a fresh process under ``/usr/bin/time``::
     hai-analysis verify CERT LOOP --json
 
 ``--max-memory 1T`` so that the resource estimate does not refuse the row being measured.  The measurements
-feed the cost model of :mod:`hai_analysis.certify._resources` (its ``MEASURED`` table: copy the rows printed
+feed the cost model of :mod:`hai_analysis.certify.linear._resources` (its ``MEASURED`` table: copy the rows printed
 here).  Not a test: nothing asserts a time.
 
 Usage::

@@ -100,6 +100,27 @@ def key_path(parts) -> str:
     return out or "the top level"
 
 
+#: A decimal number as written on a command line: digits, one optional point, an optional exponent; no
+#: underscores (Python's ``float("1_0")`` is 10), no ``nan``/``inf``, no hex.
+_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_INTEGER = re.compile(r"[+-]?\d+")
+
+
+def strict_number(text: str, *, integer: bool = False) -> float | int | None:
+    """The number ``text`` spells in plain decimal notation (finite), or None.
+
+    ``float()`` and ``int()`` accept more than a person means by a number: ``1_0`` (10), ``nan``, ``inf``,
+    ``infinity``, surrounding whitespace.  Command-line values and overrides go through here instead.
+    """
+    t = str(text).strip()
+    if integer:
+        return int(t) if _INTEGER.fullmatch(t) and len(t.lstrip("+-").lstrip("0")) <= 18 else None
+    if not _DECIMAL.fullmatch(t):
+        return None
+    value = float(t)
+    return value if np.isfinite(value) else None
+
+
 def is_number(value: Any) -> bool:
     """True for a real number that is not a boolean (``int``, ``float``, numpy integers and floats)."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))

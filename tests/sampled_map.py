@@ -14,7 +14,7 @@ def sampled_map(loop, h):
 
 
 def balanced_sampled_map(loop, h, coords):
-    """``S^-1 Gamma(h) S`` for :class:`~hai_analysis.certify._lifted_coords.LiftedCoordinates` ``coords``
+    """``S^-1 Gamma(h) S`` for :class:`~hai_analysis.certify.linear._lifted_coords.LiftedCoordinates` ``coords``
     (``S = diag(left) D diag(right)``), factor by factor: ``S`` itself may be conditioned far worse than
     its dense factor, so the claim is checked in the certificate's coordinates ``x_b``."""
     G = sampled_map(loop, h) * coords.left[None, :]
@@ -28,7 +28,7 @@ def balanced_sampled_map(loop, h, coords):
 def lifted_claim_gap(cert, loop, samples=60):
     """``max_h lambda_max(G_b' P G_b - (1 - eps h) P) / ||P||`` over sampled ``h`` in ``(0, tau*]``, with
     ``G_b = S^-1 Gamma(h) S`` and ``V = x_b' P x_b`` as stored: at most rounding if the claim holds."""
-    from hai_analysis.certify._lifted_coords import LiftedCoordinates
+    from hai_analysis.certify.linear._lifted_coords import LiftedCoordinates
 
     coords = LiftedCoordinates.from_constants(cert.constants, loop.n_states)
     P, eps, worst = np.array(cert.lyapunov["P"]), cert.constants["eps"], -np.inf

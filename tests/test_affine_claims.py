@@ -76,7 +76,7 @@ def test_conic_rows_are_svec_of_each_claim_and_bound():
 def test_the_tight_family_reads_the_same_in_floats_and_as_sdp_data():
     """One statement, two readings: the claims of tight_family with affine unknowns, evaluated at a point,
     are the float claims at that point; the data recombined along tau (ConicLine) are the data built there."""
-    from hai_analysis.certify._tight_claims import TightStrictness, tight_family
+    from hai_analysis.certify.linear._tight_claims import TightStrictness, tight_family
 
     rng = np.random.default_rng(11)
     d, N = 3, 2

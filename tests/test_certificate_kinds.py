@@ -12,7 +12,7 @@ from jsonschema import Draft202012Validator
 
 from hai_analysis._errors import CertificateError
 from hai_analysis.certify import KINDS, Certificate, SmallGainCertificate, TwoTimerCertificate, load_certificate
-from hai_analysis.certify._certificate import REQUIRED_KEYS
+from hai_analysis.certify.linear._certificate import REQUIRED_KEYS
 from hai_analysis.certify._kinds import kind_of_file, read_certificate
 from hai_analysis.certify._schema import schema_path
 from hai_analysis.certify._sg_certificate import SG_REQUIRED_KEYS

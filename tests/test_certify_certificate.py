@@ -8,7 +8,7 @@ import pytest
 from hai_analysis._errors import CertificateError
 from hai_analysis.certify import (FORMAT_VERSION, SCHEMA_PATH, Certificate, LinearLoop, certify_linear,
                                   classic_loops, verify)
-from hai_analysis.certify._certificate import REQUIRED_KEYS
+from hai_analysis.certify.linear._certificate import REQUIRED_KEYS
 
 CHECK_TOL = 1e-4
 LOOP = classic_loops()["tabuada2007"]

@@ -8,7 +8,7 @@ import pytest
 from sampled_map import sampled_map
 
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
-from hai_analysis.certify._corpus import classic_loops
+from hai_analysis.certify.linear._corpus import classic_loops
 from hai_analysis.certify.core._status import CertificateStatus
 
 CLASSIC = classic_loops()
@@ -16,7 +16,7 @@ CLASSIC = classic_loops()
 
 def _similarity(cert, n):
     """The certificate's ``S`` (``x = S x_b``) as one matrix, from its stored factors."""
-    from hai_analysis.certify._lifted_coords import LiftedCoordinates
+    from hai_analysis.certify.linear._lifted_coords import LiftedCoordinates
 
     return LiftedCoordinates.from_constants(cert.constants, n).matrix
 
@@ -148,8 +148,8 @@ def test_assembled_cones_are_the_stated_lifted_lmis():
     is affine, so this pins every coefficient); the objective is -theta (the variable is theta times the
     largest Taylor coefficient, for conditioning)."""
     from hai_analysis.certify.core._clarabel import svec_pairs
-    from hai_analysis.certify._lifted import balanced_data, cell_ends, lifted_cells, lifted_lmis
-    from hai_analysis.certify._lifted_sdp import LiftedSDP
+    from hai_analysis.certify.linear._lifted import balanced_data, cell_ends, lifted_cells, lifted_lmis
+    from hai_analysis.certify.linear._lifted_sdp import LiftedSDP
 
     loop = CLASSIC["zhang2001"]
     A, Acl, _ = balanced_data(loop)
@@ -179,8 +179,8 @@ def test_assembled_cones_are_the_stated_lifted_lmis():
 
 def test_refinement_splits_only_the_cells_whose_taylor_term_is_too_large():
     """Cells of ratio >= 1 are kept; a cell of ratio r < 1 becomes ceil(sqrt(1.5 / r)) equal cells."""
-    from hai_analysis.certify._lifted import Cell
-    from hai_analysis.certify._lifted_search import LIFTED_SPLIT_TARGET, _refine
+    from hai_analysis.certify.linear._lifted import Cell
+    from hai_analysis.certify.linear._lifted_search import LIFTED_SPLIT_TARGET, _refine
 
     z = np.zeros((1, 1))
     cells = [Cell(0.0, 1.0, z, z, 1.0), Cell(1.0, 2.0, z, z, 1.0), Cell(2.0, 4.0, z, z, 1.0)]
@@ -192,8 +192,8 @@ def test_refinement_splits_only_the_cells_whose_taylor_term_is_too_large():
 
 def test_lifted_tries_the_top_of_the_bisection_first():
     """When (1 - 2^-steps) tau_max certifies, that is the bisection's best value and one search suffices."""
-    from hai_analysis.certify._lifted import lifted_coordinates
-    from hai_analysis.certify._lifted_search import lifted_tau
+    from hai_analysis.certify.linear._lifted import lifted_coordinates
+    from hai_analysis.certify.linear._lifted_search import lifted_tau
 
     loop = CLASSIC["zhang2001"]
     exact = exact_periodic_limit(loop)
@@ -250,7 +250,7 @@ def test_an_edited_similarity_is_rejected(nonnormal):
 
 
 def test_coordinates_are_ranked_by_taylor_scale_and_the_balancing_is_kept_for_normal_loops():
-    from hai_analysis.certify._lifted_coords import balanced_data, lifted_coordinates, taylor_scale
+    from hai_analysis.certify.linear._lifted_coords import balanced_data, lifted_coordinates, taylor_scale
 
     tab = CLASSIC["tabuada2007"]
     coords = lifted_coordinates(tab)
@@ -264,7 +264,7 @@ def test_a_loop_that_periodic_sampling_never_destabilises_is_bisected_up_to_the_
     e^{-2h})), eigenvalues in (-0.1, 1) for every h, so the periodic limit is infinite and the lifted
     bisection's bracket is the scan end of exact_periodic_limit; the certificate covers nearly all of it,
     verify accepts it, and the claim holds at sampled intervals."""
-    from hai_analysis.certify._periodic import periodic_scan_end
+    from hai_analysis.certify.linear._periodic import periodic_scan_end
 
     loop = LinearLoop(A=np.diag([-1.0, -2.0]), B=np.eye(2), K=-0.1 * np.eye(2), C=np.eye(2), name="always-stable")
     assert exact_periodic_limit(loop) == np.inf
@@ -292,7 +292,7 @@ def test_a_strongly_non_normal_loop_is_certified_in_partial_lyapunov_coordinates
     enforces and certifies near the periodic limit; the claim holds at sampled intervals."""
     import json
 
-    from hai_analysis.certify._lifted_coords import LIFTED_MAX_SIMILARITY_COND, lifted_coordinates
+    from hai_analysis.certify.linear._lifted_coords import LIFTED_MAX_SIMILARITY_COND, lifted_coordinates
 
     d = json.loads(NONNORMAL_13.read_text())
     loop = LinearLoop(d["A"], d["B"], d["K"], d["C"], name=d["name"])

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from hai_analysis.certify import LinearLoop, certify_linear, exact_periodic_limit, verify
-from hai_analysis.certify._corpus import classic_loops
-from hai_analysis.certify._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, affine_ends, balanced_data,
+from hai_analysis.certify.linear._corpus import classic_loops
+from hai_analysis.certify.linear._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, affine_ends, balanced_data,
                                           cell_c2, cell_ends, cell_local, cover, lifted_cells, lifted_lmis)
-from hai_analysis.certify._lifted_search import LIFTED_MAX_SPLIT, LIFTED_SPLIT_TARGET, lifted_feasible
-from hai_analysis.certify._lifted_cover import cover_interval
-from hai_analysis.certify._lifted_sdp import LiftedSDP
+from hai_analysis.certify.linear._lifted_search import LIFTED_MAX_SPLIT, LIFTED_SPLIT_TARGET, lifted_feasible
+from hai_analysis.certify.linear._lifted_cover import cover_interval
+from hai_analysis.certify.linear._lifted_sdp import LiftedSDP
 from hai_analysis.certify.core._status import CertificateStatus
 
 CLASSIC = classic_loops()
@@ -92,8 +92,8 @@ def test_the_feasibility_form_returns_a_point_above_the_asked_theta(coarse):
     """PointSDP.solve_feasible(theta_min): Solved, theta >= theta_min, and the point LMIs hold at that theta
     for its P in numpy (the formulation the point phase falls back to when the max-theta solve is
     inaccurate); asked above the optimum it is not Solved."""
-    from hai_analysis.certify._lifted import _phis
-    from hai_analysis.certify._lifted_sdp import PointSDP
+    from hai_analysis.certify.linear._lifted import _phis
+    from hai_analysis.certify.linear._lifted_sdp import PointSDP
 
     loop, A, Acl, eps, tau, edges, P = coarse
     points = [(_phis(A, s * s)[1] @ Acl, s * s, 1.0 + s) for s in edges]

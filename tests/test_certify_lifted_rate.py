@@ -9,9 +9,9 @@ from sampled_map import lifted_claim_gap
 
 from hai_analysis._errors import ParameterError
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
-from hai_analysis.certify._corpus import classic_loops
-from hai_analysis.certify._lifted import LIFTED_DECAY_FRACTION
-from hai_analysis.certify._lifted_rate import rate_bound
+from hai_analysis.certify.linear._corpus import classic_loops
+from hai_analysis.certify.linear._lifted import LIFTED_DECAY_FRACTION
+from hai_analysis.certify.linear._lifted_rate import rate_bound
 from hai_analysis.cli import main
 
 TAB = classic_loops()["tabuada2007"]

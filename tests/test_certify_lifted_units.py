@@ -14,8 +14,8 @@ import pytest
 from sampled_map import lifted_claim_gap
 
 from hai_analysis.certify import Certificate, LinearLoop, certify_linear, exact_periodic_limit, verify
-from hai_analysis.certify._corpus import classic_loops
-from hai_analysis.certify._lifted_coords import (LIFTED_MAX_SIMILARITY_COND, LiftedCoordinates, balanced_data,
+from hai_analysis.certify.linear._corpus import classic_loops
+from hai_analysis.certify.linear._lifted_coords import (LIFTED_MAX_SIMILARITY_COND, LiftedCoordinates, balanced_data,
                                                  lifted_coordinates, time_unit)
 
 CLASSIC = classic_loops()

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hai_analysis._cli_common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NEGATIVE
+from hai_analysis.cli._common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NEGATIVE
 from hai_analysis.certify import (SCHEMA_PATH, Certificate, CertificateStatus, LinearLoop, certify_linear,
                                   exact_periodic_limit, phi_ode_tau, closed_form_tau, verify)
 from hai_analysis.certify.core._status import margin_of
@@ -64,7 +64,7 @@ RICCATI_SLACK = Path(__file__).with_name("data") / "riccati_slack_22.loop.json"
 
 def test_closed_form_widens_the_gamma_slack_until_the_riccati_route_holds():
     from hai_analysis.certify import verify
-    from hai_analysis.certify._certify import GAMMA_SLACKS
+    from hai_analysis.certify.linear._certify import GAMMA_SLACKS
 
     d = json.loads(RICCATI_SLACK.read_text())
     loop = LinearLoop(d["A"], d["B"], d["K"], d["C"], name=d["name"])
@@ -165,7 +165,7 @@ def test_big_loop_tight():
 def test_big_loop_tight_sdp_is_reduced():
     # the tight SDP of the 30-state loop on the full 12-segment grid is assembled (not solved) for the
     # 38 = 30 + rank(BK) components that feed back; the 22 directions of ker(BK) are completed in closed form
-    from hai_analysis.certify._tight import _TightProblem
+    from hai_analysis.certify.linear._tight import _TightProblem
 
     prob = _TightProblem(BIG, 12, "elapsed")
     assert prob.keep == 38 and prob.Z.shape == (60, 60)
@@ -200,7 +200,7 @@ def test_phi_ode_is_time_scale_free(s):
 # --- numerical failures: their own status, never "bad input" ---------------------------------------------
 
 def test_failing_routine_gives_numerical_error_certificate(monkeypatch, tmp_path):
-    import hai_analysis.certify._certify as mod
+    import hai_analysis.certify.linear._certify as mod
 
     def broken(*_a, **_k):
         raise np.linalg.LinAlgError("Array must not contain infs or NaNs")

@@ -5,7 +5,7 @@ import pytest
 
 from hai_analysis.certify import classic_loops, exact_periodic_limit, tight_feasible
 from hai_analysis._errors import ParameterError
-from hai_analysis.certify._tight import tight_margins
+from hai_analysis.certify.linear._tight import tight_margins
 
 LOOP = classic_loops()["zhang2001"]
 
@@ -75,7 +75,7 @@ def _sym(rng, d):
 @pytest.mark.parametrize("timer", ["elapsed", "remaining"])
 def test_assembled_cones_are_the_stated_lmis(timer):
     # b - A x, cone by cone, must be svec of the LMI matrices written out in numpy (random P, any tau_n)
-    from hai_analysis.certify._tight_sdp import TightSDP, svec_index
+    from hai_analysis.certify.linear._tight_sdp import TightSDP, svec_index
     rng = np.random.default_rng(1)
     d, n, N, mu, tau_n, s = 4, 2, 3, 1e-3, 0.7, 5.0
     F = rng.normal(size=(d, d))
@@ -113,7 +113,7 @@ def test_assembled_cones_are_the_stated_lmis(timer):
 
 def test_reduction_drops_the_undriven_error_directions():
     # state feedback with one input: e has 2 components, BK e has rank 1, so one e direction is never read
-    from hai_analysis.certify._tight import _TightProblem
+    from hai_analysis.certify.linear._tight import _TightProblem
     prob = _TightProblem(LOOP, 12, "elapsed")
     assert prob.keep == 3 and prob.Z.shape == (4, 4)
     assert np.allclose(prob.Z.T @ prob.Z, np.eye(4), atol=1e-14)
@@ -184,7 +184,7 @@ def test_a_loop_too_large_for_the_tight_sdp_is_refused_before_work():
     """40 states and 8 inputs: a reduced SDP of 48 rows, above TIGHT_MAX_ROWS (40), refused with the limit
     named and the closed form suggested, not run for hours."""
     from hai_analysis.certify import certify_linear, random_loop
-    from hai_analysis.certify._tight import TIGHT_MAX_ROWS, reduced_rows
+    from hai_analysis.certify.linear._tight import TIGHT_MAX_ROWS, reduced_rows
 
     huge = random_loop(np.random.default_rng(1), 40, 8, name="lqr-40")
     assert reduced_rows(huge) == 48 > TIGHT_MAX_ROWS
@@ -195,7 +195,7 @@ def test_a_loop_too_large_for_the_tight_sdp_is_refused_before_work():
 def test_grid_defaults_by_size_and_large_grids_are_refused():
     """Up to 24 rows the full grid of 12 segments; above, 2 by default and at most 4 (refused before work)."""
     from hai_analysis.certify import random_loop
-    from hai_analysis.certify._tight import (TIGHT_GRID_SEGMENTS, TIGHT_LARGE_MAX_SEGMENTS, TIGHT_LARGE_SEGMENTS,
+    from hai_analysis.certify.linear._tight import (TIGHT_GRID_SEGMENTS, TIGHT_LARGE_MAX_SEGMENTS, TIGHT_LARGE_SEGMENTS,
                                              default_segments, reduced_rows, resolve_segments)
 
     assert default_segments(24) == TIGHT_GRID_SEGMENTS == 12 and default_segments(25) == TIGHT_LARGE_SEGMENTS == 2
@@ -211,7 +211,7 @@ def test_an_unreduced_loop_is_mapped_back_from_the_rotated_coordinates():
     every recomputed flow margin was about -50 and the loop was not certified at any tau; rotated back it is
     certified at 0.72 of the periodic limit (0.7207 with 9 bisection steps)."""
     from hai_analysis.certify import linear_corpus
-    from hai_analysis.certify._tight import _TightProblem
+    from hai_analysis.certify.linear._tight import _TightProblem
 
     loop = next(lp for lp in linear_corpus(4) if lp.name == "random-000")
     prob = _TightProblem(loop, 12, "elapsed")
@@ -225,7 +225,7 @@ def test_an_unreduced_loop_is_mapped_back_from_the_rotated_coordinates():
 def test_the_cli_warns_before_a_coarse_grid_solve(capsys):
     """Above 24 reduced rows the CLI says, before the solve, that the tight method takes minutes; not for small
     loops, not with --quiet or --json, not when the tight method is not run."""
-    from hai_analysis._cli_certify import _large_loop_note
+    from hai_analysis.cli._certify import _large_loop_note
     from hai_analysis.certify import random_loop
 
     big = random_loop(np.random.default_rng(0), 30, 8, name="lqr-30")

@@ -18,7 +18,7 @@ from click.testing import CliRunner
 
 from hai_analysis import _atomic
 from hai_analysis._input import MAX_DEPTH, MAX_FILE_BYTES, MAX_TOML_BYTES
-from hai_analysis.certify._loop import MAX_FILE_DIM
+from hai_analysis.certify.linear._loop import MAX_FILE_DIM
 from hai_analysis.cli import main
 from hai_analysis.validate import SweepSpec, run_sweep
 from hai_analysis.validate import _sweep

@@ -27,7 +27,7 @@ from scipy.optimize import minimize_scalar
 from hai_analysis._errors import HaiError, ParameterError
 from hai_analysis.certify import (LinearLoop, classic_loops, emulation_data, hinf_bound, hinf_norm,
                                   linear_corpus)
-from hai_analysis.certify._hinf import balance_diagonal
+from hai_analysis.certify.linear._hinf import balance_diagonal
 from hai_analysis.certify.core._status import NumericalError
 from hai_analysis.certify.core import UNIT_ROUNDOFF
 
@@ -180,8 +180,8 @@ def test_ill_conditioned_loops_are_proved_with_their_inflation_recorded():
 
 
 def test_a_bound_below_the_norm_is_never_proved():
-    from hai_analysis.certify._hinf_verify import _Normalised, _candidate, _check
-    from hai_analysis.certify._hinf import balance_diagonal
+    from hai_analysis.certify.linear._hinf_verify import _Normalised, _candidate, _check
+    from hai_analysis.certify.linear._hinf import balance_diagonal
 
     acl, be, ch, _ = emulation_data(TAB)
     D = np.zeros((ch.shape[0], be.shape[1]))

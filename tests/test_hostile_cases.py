@@ -25,9 +25,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from hai_analysis import _atomic, _cli_common
+from hai_analysis import _atomic
+from hai_analysis.cli import _common as _cli_common
 from hai_analysis._input import MAX_HORIZON, MAX_TAU
-from hai_analysis.certify._loop import MAX_FILE_DIM
+from hai_analysis.certify.linear._loop import MAX_FILE_DIM
 from hai_analysis.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent

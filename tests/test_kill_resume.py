@@ -72,14 +72,14 @@ VALIDATE_ARGS = [str(CERT), "--runs", "80", "--seed", "5", "--falsify", "2"]
 
 
 def _validate_cli() -> list[str]:
-    """The ``validate`` command line: the registered one once it is ``_cli_validate.validate_command``.
+    """The ``validate`` command line: the registered one once it is ``cli._validate.validate_command``.
 
-    Until ``_cli_certify`` registers that command (see ``hai_analysis/_cli_validate.py``), the
+    Until ``cli._certify`` registers that command (see ``hai_analysis/cli/_validate.py``), the
     test runs it directly, so that it tests the resumable command either way.
     """
-    if main.commands["validate"].callback.__module__ == "hai_analysis._cli_validate":
+    if main.commands["validate"].callback.__module__ == "hai_analysis.cli._validate":
         return [sys.executable, "-m", "hai_analysis.cli", "validate"]
-    return [sys.executable, "-c", "from hai_analysis._cli_validate import validate_command; validate_command()()"]
+    return [sys.executable, "-c", "from hai_analysis.cli._validate import validate_command; validate_command()()"]
 
 
 def _env(progress: str) -> dict:
@@ -183,7 +183,7 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_table(tmp_path, sweep
 @pytest.fixture(scope="module")
 def validation_reference(tmp_path_factory):
     """The uninterrupted outputs of the same command, run in this process."""
-    from hai_analysis._cli_validate import validate_command
+    from hai_analysis.cli._validate import validate_command
 
     out = tmp_path_factory.mktemp("validate_ref") / "out"
     res = _runner().invoke(validate_command(), [*VALIDATE_ARGS, "--out", str(out), "--json"])
@@ -194,7 +194,7 @@ def validation_reference(tmp_path_factory):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_an_interrupted_validation_resumes_to_the_uninterrupted_report(tmp_path, validation_reference, sig,
                                                                       monkeypatch):
-    from hai_analysis._cli_validate import validate_command
+    from hai_analysis.cli._validate import validate_command
 
     out = tmp_path / "out"
     cmd = _validate_cli() + VALIDATE_ARGS + ["--out", "out", "--json"]
@@ -235,7 +235,7 @@ def test_a_sweep_interrupted_before_its_first_part_leaves_nothing(tmp_path, monk
 
 
 def test_a_validation_interrupted_before_its_first_part_leaves_nothing(tmp_path, monkeypatch):
-    from hai_analysis._cli_validate import validate_command
+    from hai_analysis.cli._validate import validate_command
     from hai_analysis.validate import _cert_validation
 
     def interrupted(*args, **kwargs):

@@ -12,8 +12,8 @@ from click.testing import CliRunner
 
 from hai_analysis import certify as certify_pkg
 from hai_analysis.certify import available_memory, estimate_linear_cost, parse_memory, random_loop
-from hai_analysis.certify._loop import MAX_FILE_DIM
-from hai_analysis.certify._resources import MEASURED, BASE_MB
+from hai_analysis.certify.linear._loop import MAX_FILE_DIM
+from hai_analysis.certify.linear._resources import MEASURED, BASE_MB
 from hai_analysis.cli import main
 
 

@@ -156,7 +156,7 @@ def test_matrix_inequality_constraints_are_built_from_claims():
     cones = {m for m, p in MODULES.items() if re.search(r"clarabel\.\w+ConeT\(", p.read_text())}
     assert cones == CONE_WRITERS, cones
     # the methods that assemble SDPs without cvxpy read their claims through the kernel
-    for m in ("hai_analysis.certify._tight_sdp", "hai_analysis.certify._lifted_sdp"):
+    for m in ("hai_analysis.certify.linear._tight_sdp", "hai_analysis.certify.linear._lifted_sdp"):
         assert "conic_data" in _names(MODULES[m]), m
 
 
@@ -167,19 +167,31 @@ EXAMPLE_WORDS = ("survivors", "residual_band", "A_c", "q_c_converged")
 def test_the_command_layer_knows_no_model():
     """Model-specific text reaches the CLI through the model's registered hooks (``summary_text``,
     ``figure_options``, ``data_settings``), never by name."""
-    cli = [p for m, p in MODULES.items() if m == "hai_analysis.cli" or m.startswith("hai_analysis._cli")]
+    cli = [p for m, p in MODULES.items() if m == "hai_analysis.cli" or m.startswith("hai_analysis.cli.")]
     assert len(cli) >= 4
     found = {(p.name, w) for p in cli for w in EXAMPLE_WORDS if w in p.read_text()}
     assert found == set()
 
 
 def test_the_commands_print_only_through_the_escaping_say():
-    """Issue 24: every line the CLI prints goes through ``_cli_common.say`` (control characters escaped), so no
+    """Issue 24: every line the CLI prints goes through ``cli._common.say`` (control characters escaped), so no
     command module calls ``click.echo`` or ``print`` itself."""
-    cli = {m: p for m, p in MODULES.items() if m == "hai_analysis.cli" or m.startswith("hai_analysis._cli")}
-    assert "hai_analysis._cli_common" in cli
-    direct = {m for m, p in cli.items() if m != "hai_analysis._cli_common"
+    cli = {m: p for m, p in MODULES.items() if m == "hai_analysis.cli" or m.startswith("hai_analysis.cli.")}
+    assert "hai_analysis.cli._common" in cli
+    direct = {m for m, p in cli.items() if m != "hai_analysis.cli._common"
               and re.search(r"\bclick\.echo\(|^\s*print\(", p.read_text(), re.M)}
     assert direct == set()
-    common = cli["hai_analysis._cli_common"].read_text()
+    common = cli["hai_analysis.cli._common"].read_text()
     assert common.count("click.echo(") == 1           # inside say itself
+
+
+def test_the_linear_family_stands_on_the_kernel_and_the_file_protocol_only():
+    """``certify/linear`` (closed form, tight, lifted) imports, inside ``certify``, only the kernel and the
+    certificate-file protocol: the general pipeline, small gain and two timers build on it, never the reverse."""
+    allowed = ("hai_analysis.certify.core", "hai_analysis.certify.linear", "hai_analysis.certify._json_file",
+               "hai_analysis.certify._schema")
+    linear = [m for m in MODULES if m.startswith("hai_analysis.certify.linear")]
+    assert len(linear) >= 20
+    bad = {f"{m} -> {t}" for m in linear for t in GRAPH[m]
+           if t.startswith("hai_analysis.certify") and not t.startswith(allowed)}
+    assert bad == set()

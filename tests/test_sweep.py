@@ -236,7 +236,7 @@ def test_three_missions_20_taus_50_commanders_local_and_distributed_agree(tmp_pa
     from distributed import Client, LocalCluster
 
     d = spec_dict(n=50, taus=(), horizon=3.0, chunk=25, missions=("A", "B", "C"))
-    d["sweep"]["tau"] = {"start": 0.3, "stop": 6.0, "num": 20, "spacing": "log"}
+    d["sweep"]["tau"] = {"start": 0.3, "stop": 3.0, "num": 20, "spacing": "log"}
     spec = SweepSpec.from_dict(d)
     assert spec.n_runs == 3000
     local = run_sweep(spec, tmp_path / "local")

@@ -55,7 +55,8 @@ def _files(folder: Path) -> list[str]:
     ("[0.3]", "[commanders]\nn = 1000000000\nseed = 0\n", ["1000000000 commanders = 2000000000 runs",
                                                           f"above the limit of {MAX_RUNS}"]),
     ("[0.3]", "[commanders]\nn = 1e9\nseed = 0\n", ["commanders.n", f"must be an integer in [1, {MAX_RUNS}]"]),
-], ids=["num-1e9-float", "num-1e9", "n-1e9", "n-1e9-float"])
+    ("[0.3, 50.0]", "", ["sweep.tau", "tau 50 s is longer than the horizon (5 s)"]),        # issue 24
+], ids=["num-1e9-float", "num-1e9", "n-1e9", "n-1e9-float", "tau-above-horizon"])
 def test_sizes_a_sweep_cannot_do_are_refused_before_work(runner, tmp_path, monkeypatch, tau, extra, words):
     from hai_analysis import validate
 
@@ -182,7 +183,7 @@ def test_a_folder_without_its_manifest_is_not_a_finished_sweep(tmp_path):
 def test_validate_out_writes_its_outputs_together_or_not_at_all(runner, tmp_path, monkeypatch):
     import matplotlib.figure
 
-    from hai_analysis._cli_validate import VALIDATE_FILES, validate_command
+    from hai_analysis.cli._validate import VALIDATE_FILES, validate_command
 
     out = tmp_path / "out"
     args = [str(LINEAR / "tabuada2007.closed-form.json"), str(LINEAR / "tabuada2007.loop.json"), "--runs", "3",

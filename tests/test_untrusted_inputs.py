@@ -7,7 +7,10 @@
 * the tight method at a tiny requested tau (a false negative: 0.001 s was not certified while 0.01 s was);
 * strings from files printed with terminal control characters escaped;
 * ``--out`` onto a FIFO or a device (also with ``--force``), or an empty ``--out``, refused before work;
-* SIGINT to ``certify`` and ``tau-bounds`` exits 130 (it was click's "Aborted!" with exit 1).
+* SIGINT to ``certify`` and ``tau-bounds`` exits 130 (it was click's "Aborted!" with exit 1);
+* numbers on the command line read strictly (``1_0``, ``nan``, ``inf`` refused);
+* ``models check`` fails on a flow that is not finite at the certification guess (it printed OK).
+(Sweep taus longer than the horizon: ``tests/test_sweep_limits.py``.)
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from hai_analysis import _cli_common
+from hai_analysis.cli import _common as _cli_common
 from hai_analysis.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -111,7 +114,7 @@ TERMINAL_CONTROL = "\u001b]0;owned\u0007\u001b[2J\u009b31m\r"
 def test_strings_from_files_are_printed_with_control_characters_escaped(runner, tmp_path):
     """A loop file whose name holds an OSC title sequence, a screen clear, a C1 CSI and a carriage return: the
     name is printed (in the outcome and in usage errors) with each control character escaped, never raw."""
-    from hai_analysis._cli_common import printable
+    from hai_analysis.cli._common import printable
 
     data = json.loads(LOOP_FILE.read_text())
     data["name"] = f"evil{TERMINAL_CONTROL}"
@@ -201,3 +204,31 @@ def test_sigint_exits_130_and_publishes_nothing(tmp_path, cmd):
 
 #: Time before the SIGINT: past the imports and the model's blocks, inside the two-timer solves.
 SIGINT_AFTER_S = 10.0
+
+
+@pytest.mark.parametrize("value", ["1_0", "nan", "inf", "0x10", "1e400"])
+def test_numbers_on_the_command_line_are_read_strictly(runner, value):
+    """``--set k_p=1_0`` was read as 10 (Python's float accepts underscores), ``nan`` and ``inf`` as numbers."""
+    res = runner.invoke(main, ["certify", "search_and_rescue", "--set", f"k_p={value}", "--tau", "0.5", "--no-front"])
+    assert res.exit_code == EXIT_USAGE, res.output
+    assert f"parameter 'k_p' needs a finite decimal number" in res.output and repr(value) in res.output
+
+
+def test_strict_numbers_accept_plain_decimal_notation():
+    from hai_analysis._input import strict_number
+
+    assert [strict_number(t) for t in ("4", "-0.5", ".5", "2e-3", "1E3", "+7.")] == [4.0, -0.5, 0.5, 2e-3, 1e3, 7.0]
+    assert strict_number("20", integer=True) == 20 and strict_number("2.0", integer=True) is None
+
+
+@pytest.mark.parametrize("bad", ["sqrt(-1.0)", "log(0.0)", "exp(1000.0)"], ids=["sqrt", "log", "overflow"])
+def test_models_check_fails_on_a_flow_that_is_not_finite(runner, tmp_path, bad):
+    """``models check`` printed OK beside a nan flow residual; now exit 2, naming the state and the cause."""
+    src = (ROOT / "examples" / "models" / "linear_hai.toml").read_text()
+    good = 'f_a = "[v, k_x * (R - x) - k_v * v]"'
+    assert good in src
+    path = tmp_path / "bad.toml"
+    path.write_text(src.replace(good, f'f_a = "[v + {bad}, k_x * (R - x) - k_v * v]"'))
+    res = runner.invoke(main, ["models", "check", str(path)])
+    assert res.exit_code == EXIT_USAGE, res.output
+    assert "is not finite in x" in res.output and "OK" not in res.output

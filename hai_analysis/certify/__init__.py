@@ -10,19 +10,19 @@ Linear ZOH loops given as matrices: :class:`LinearLoop` +
 :func:`certify_linear` -> :class:`Certificate`.  See ``docs/certify.md``.
 """
 
-from ._certificate import FORMAT_VERSION, SCHEMA_PATH, Certificate
-from ._certify import certify_linear, emulation_data
-from ._corpus import classic_loops, linear_corpus, random_loop
-from ._hinf import hinf_bound, hinf_norm
-from ._hinf_verify import HinfBound
-from ._lmi import bounded_real_gamma, certify_brl
-from ._loop import LinearLoop
-from ._periodic import discretised_loop_matrix, exact_periodic_limit
+from .linear._certificate import FORMAT_VERSION, SCHEMA_PATH, Certificate
+from .linear._certify import certify_linear, emulation_data
+from .linear._corpus import classic_loops, linear_corpus, random_loop
+from .linear._hinf import hinf_bound, hinf_norm
+from .linear._hinf_verify import HinfBound
+from .linear._lmi import bounded_real_gamma, certify_brl
+from .linear._loop import LinearLoop
+from .linear._periodic import discretised_loop_matrix, exact_periodic_limit
 from ._smallgain import LinearSmallGain, check_sandwich
 from .core._status import CVXPY_STATUS_TABLE, CertificateStatus, Margin
-from ._tau import closed_form_tau, phi_ode_tau
-from ._tight import tight_feasible, tight_tau
-from ._verify import Check, VerificationReport, verify
+from .linear._tau import closed_form_tau, phi_ode_tau
+from .linear._tight import tight_feasible, tight_tau
+from .linear._verify import Check, VerificationReport, verify
 from ._sg_certificate import SmallGainCertificate
 from ._two_block import LinearBlock, UncertainInput, best_block, small_gain, solve_block
 from ._rescale import rescale_blocks
@@ -41,10 +41,10 @@ from ._tt_lyapunov import TwoTimerLyapunov
 from ._tt_pipeline import certify_two_timer
 from ._auto import certify_auto
 from ._tt_verify import verify_two_timer
-from ._lifted_coords import LiftedCoordinates
-from ._tight import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
+from .linear._lifted_coords import LiftedCoordinates
+from .linear._tight import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
 from .core import NumericalError
-from ._resources import ResourceEstimate, available_memory, estimate_linear_cost, format_bytes, parse_memory
+from .linear._resources import ResourceEstimate, available_memory, estimate_linear_cost, format_bytes, parse_memory
 
 __all__ = [
     "FORMAT_VERSION", "SCHEMA_PATH", "Certificate", "certify_linear", "emulation_data", "classic_loops",

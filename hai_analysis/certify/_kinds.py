@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .._errors import CertificateError
-from ._certificate import FORMAT_VERSION, LINEAR_SCHEMA, Certificate
+from .linear._certificate import FORMAT_VERSION, LINEAR_SCHEMA, Certificate
 from ._json_file import load_json
 from ._sg_certificate import SG_FORMAT_VERSION, SG_KIND, SG_SCHEMA, SmallGainCertificate
 from ._tt_certificate import TT_FORMAT_VERSION, TT_KIND, TT_SCHEMA, TwoTimerCertificate

@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .._errors import CertificateError
-from ._loop import LinearLoop
+from .linear._loop import LinearLoop
 
 __all__ = ["linear_loop_of", "linear_loop_from", "EXTRACT_TOL"]
 

@@ -223,7 +223,7 @@ def prepare_blocks(loop, problem: CertificationProblem, settings: CertifySetting
 
 
 def _one_sampler(loop, oc, op, p, data, problem, settings, model):
-    from ._certify import certify_linear
+    from .linear._certify import certify_linear
 
     delta = data.plant.uncertain[0].delta if data.plant.uncertain else 0.0
     if delta > 0:

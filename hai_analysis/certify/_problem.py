@@ -24,6 +24,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .._errors import ParameterError
+from .linear._certificate import DEFAULT_LINEAR_METHOD
 
 __all__ = ["CertifySettings", "CertificationProblem", "BlockContext", "BlockData", "BlockCoordinates", "MODES",
            "equilibrium_of"]
@@ -70,7 +71,7 @@ class CertifySettings:
     tau_steps: int = 8
     front: bool = True
     front_grid: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
-    linear_method: str = "lifted"
+    linear_method: str = DEFAULT_LINEAR_METHOD
     check_times: tuple[float, ...] = (0.0, 3.7, 11.3, 29.9)
     defect_tol: float = 1e-9
     falsification_samples: int = 400

@@ -27,7 +27,7 @@ from ._problem import CertificationProblem, CertifySettings
 from ._tt_certificate import TwoTimerCertificate
 from ._tt_falsify import falsify_two_timer
 from ._two_timer import TT_SEGMENTS, TwoTimerSystem, structural_defects, two_timer_margins, two_timer_proofs
-from ._verify import VerificationReport
+from .linear._verify import VerificationReport
 from ._verify_common import MATRIX_TOL, check as _check, close as _close, exact_check, start_checks, stated_margins_check
 
 __all__ = ["verify_two_timer"]

@@ -7,7 +7,7 @@ import json
 import numpy as np
 
 from ._problem import CertificationProblem, CertifySettings
-from ._verify import Check
+from .linear._verify import Check
 from .core import judge
 
 __all__ = ["MATRIX_TOL", "FALSIFICATION_TOL", "check", "close", "start_checks", "exact_check", "stated_margins_check"]

@@ -33,7 +33,7 @@ from ._lyapunov import CertificateLyapunov
 from ._pipeline import certify, decay_rate, sublevel
 from ._problem import CertificationProblem, CertifySettings
 from ._two_block import LinearBlock, UncertainInput, block_margins, block_proofs, trigger_form
-from ._verify import Check, VerificationReport
+from .linear._verify import Check, VerificationReport
 from ._verify_common import (FALSIFICATION_TOL, MATRIX_TOL, check as _check, close as _close, exact_check, start_checks,
                              stated_margins_check)
 from .core._status import Margin
@@ -197,7 +197,7 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
     VerificationReport
         ``accepted`` only when every check passes.
     """
-    from ._certificate import Certificate
+    from .linear._certificate import Certificate
     from ._sg_certificate import SmallGainCertificate
 
     from ._tt_certificate import TwoTimerCertificate
@@ -267,7 +267,7 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
 def _verify_linear(cert, loop, problem) -> VerificationReport:
     """A one-sampler certificate: the model's fingerprint, its extracted linear loop, the linear verifier."""
     from ._linear_extract import linear_loop_from
-    from ._verify import verify
+    from .linear._verify import verify
 
     if hasattr(loop, "A"):                      # a LinearLoop given as matrices
         return verify(cert, loop)

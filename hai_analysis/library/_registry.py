@@ -13,7 +13,7 @@ import dataclasses
 from typing import Mapping
 
 from .._errors import ParameterError
-from .._input import MAX_TAU
+from .._input import MAX_TAU, strict_number
 from ._builtin_model import BuiltinModel
 from ._file_models import file_model, is_model_file
 from ._models import MODELS
@@ -43,14 +43,13 @@ def parse_overrides(items) -> dict[str, str]:
 
 def _typed(field: dataclasses.Field, key: str, text: str):
     kind = field.type if isinstance(field.type, type) else str(field.type)
-    try:
-        if kind in (int, "int"):
-            return int(text)
-        if kind in (float, "float"):
-            return float(text)
-    except ValueError:
-        need = "an integer (digits only, e.g. 20)" if kind in (int, "int") else "a number (e.g. 0.5)"
-        raise ParameterError(f"setting {key!r} needs {need}; got {text!r}") from None
+    if kind in (int, "int", float, "float"):
+        integer = kind in (int, "int")
+        value = strict_number(text, integer=integer)
+        if value is None:
+            need = "an integer (digits only, e.g. 20)" if integer else "a finite decimal number (e.g. 0.5 or 2e-3)"
+            raise ParameterError(f"setting {key!r} needs {need}; got {text!r}")
+        return value
     if "tuple" in str(kind):
         raise ParameterError(f"setting {key!r} cannot be given on the command line")
     return text
@@ -94,10 +93,11 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
     settings, params = {}, {}
     for key, text in overrides.items():
         if key in default_loop.params:
-            try:
-                params[key] = float(text)
-            except ValueError:
-                raise ParameterError(f"parameter {key!r} needs a number; got {text!r}") from None
+            value = strict_number(text)
+            if value is None:
+                raise ParameterError(f"parameter {key!r} needs a finite decimal number (e.g. 0.5 or 2e-3); got "
+                                     f"{text!r}")
+            params[key] = value
         elif key in fields and key not in model.data_settings:
             settings[key] = _typed(fields[key], key, text)
         else:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._errors import ModelFileError, Where
 from ._load import load_model
 
 __all__ = ["check_model"]
@@ -50,6 +51,11 @@ def check_model(path) -> str:
     lines.append(f"missions ({len(mf.missions)}):")
     for name, m in mf.missions.items():
         z0 = mf.initial_state(name)
+        if not np.all(np.isfinite(z0)):
+            bad = [loop.state_names[i] for i in np.flatnonzero(~np.isfinite(z0))]
+            raise ModelFileError(f"the initial state of mission {name!r} is not finite ({', '.join(bad[:5])})",
+                                 Where(str(mf.path), f"missions.{name}"),
+                                 fix="give finite initial values (an expression may divide by zero or overflow)")
         lines.append(f"  {name}: z0 built ({z0.size} entries, finite: {bool(np.all(np.isfinite(z0)))})"
                      + (f" - {m.description}" if m.description else ""))
     if mf.hints:
@@ -57,7 +63,14 @@ def check_model(path) -> str:
     if mf.missions or mf.hints.get("guess"):
         z = mf.guess()
         rows = [i for i, n in enumerate(loop.state_names) if n not in ("eta_p", "eta_c")]
-        res = float(np.linalg.norm(loop.evaluate("flow", 0.0, z)[rows]))
+        flow = np.asarray(loop.evaluate("flow", 0.0, z), float)[rows]
+        if not np.all(np.isfinite(flow)):
+            bad = [loop.state_names[rows[i]] for i in np.flatnonzero(~np.isfinite(flow))]
+            raise ModelFileError(f"the flow at the certification guess is not finite in {', '.join(bad[:5])}",
+                                 Where(str(mf.path), "certification.guess" if mf.hints.get("guess") else "missions"),
+                                 fix="an expression takes sqrt or log of a non-positive value, divides by zero or "
+                                     "overflows there: check the flow expressions of those states")
+        res = float(np.linalg.norm(flow))
         lines.append(f"flow residual at the certification guess (t = 0): {res:.3g} (0 only at an equilibrium)")
     lines.append("outputs: " + ", ".join(loop.hybrid.output_names))
     lines.append(f"fingerprint: {loop.fingerprint()}")

@@ -274,6 +274,12 @@ class SweepSpec:
         if not 0 < horizon <= MAX_HORIZON:
             raise _fail("sweep.horizon", f"must be in (0, {MAX_HORIZON:g}] s, got {horizon:g}",
                         "give the simulated time in seconds (the cap bounds the work of every run)")
+        longest = max(t for g in grids for t in g if t is not None)
+        if longest > horizon:
+            where = "sweep.tau" if "tau" in sweep else "sweep"
+            raise _fail(where, f"tau {longest:g} s is longer than the horizon ({horizon:g} s): no sample would "
+                        "happen in those runs", "give taus at most the horizon, or a longer horizon (as simulate "
+                        "requires)")
         chunk = sweep.get("chunk_size", DEFAULT_CHUNK_SIZE)
         if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
             raise _fail("sweep.chunk_size", f"must be an integer >= 1, got {chunk!r}", "write chunk_size = 10")

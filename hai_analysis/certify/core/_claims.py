@@ -140,7 +140,7 @@ class MatrixClaim:
 
     ``sdp_margin`` is what the search subtracts before asking ``>> 0`` (a strictness term: ``c I`` or
     ``c P``; None for none), ``weight`` a positive number the search multiplies the result by (scaling only:
-    a claim times ``tau`` can be affine in ``tau``, see :class:`~hai_analysis.certify._tight_sdp.TightSDP`),
+    a claim times ``tau`` can be affine in ``tau``, see :class:`~hai_analysis.certify.linear._tight_sdp.TightSDP`),
     and ``rel`` the relative safety margin of the floating-point recheck.  The recheck and the proofs read
     ``matrix`` alone.
     """

@@ -1,6 +1,6 @@
 """The lifted method's decay rate: the largest ``eps`` certified at a given ``tau``.
 
-The lifted claim (:mod:`hai_analysis.certify._lifted`) is ``V(x(t_k+1)) <= (1 - eps h_k) V(x(t_k))`` for
+The lifted claim (:mod:`hai_analysis.certify.linear._lifted`) is ``V(x(t_k+1)) <= (1 - eps h_k) V(x(t_k))`` for
 every interval ``h_k in (0, tau]``.  The search for ``tau`` certifies a small fixed ``eps``
 (:data:`~._lifted.LIFTED_DECAY_FRACTION` of the decay rate of ``A + BKC``), which says little about how
 fast the loop converges; :func:`lifted_max_rate` maximises it for the certified ``tau``, so that
@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._lifted_search import LiftedSolution, lifted_feasible
-from .core._status import CertificateStatus
+from ..core._status import CertificateStatus
 
 __all__ = ["LIFTED_RATE_STEPS", "lifted_max_rate", "rate_bound"]
 

@@ -28,14 +28,14 @@ def is_file_model(model: str) -> bool:
 
 def is_model_file(model) -> bool:
     """A model file (a TOML with a [model] table) was given."""
-    from .library import is_model_file as _is_model_file
+    from ..library import is_model_file as _is_model_file
 
     return model is not None and _is_model_file(model)
 
 
 def linear(model: str):
     """The linear loop of the loop file ``model`` (a usage error when it does not exist)."""
-    from .certify import LinearLoop
+    from ..certify import LinearLoop
 
     if not Path(model).is_file():
         raise click.UsageError(f"model file {model!r} does not exist")
@@ -44,7 +44,7 @@ def linear(model: str):
 
 def rebuilt(cert, model_file):
     """``(loop, problem)`` of a certificate of a model file, from that file."""
-    from .library import rebuild
+    from ..library import rebuild
 
     _spec, loop, problem = rebuild(cert.model, mode=cert.mode, model_file=model_file)
     return loop, problem
@@ -77,8 +77,8 @@ def model_of(cert_path, cert, model):
 
 def verification(cert_path, cert, model, seed: int = 0):
     """The :class:`~hai_analysis.certify.VerificationReport` of ``cert`` against MODEL (:func:`model_of`)."""
-    from .certify import verify
-    from .library import verify_builtin
+    from ..certify import verify
+    from ..library import verify_builtin
 
     lin, model_file = model_of(cert_path, cert, model)
     if lin is not None:

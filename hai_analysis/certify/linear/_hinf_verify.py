@@ -30,8 +30,8 @@ import numpy as np
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov, solve_triangular
 
 from ._freqresp import sigma_max
-from .core._status import NumericalError
-from .core import ExactMatrix, verified_positive_definite
+from ..core._status import NumericalError
+from ..core import ExactMatrix, verified_positive_definite
 
 __all__ = ["HinfBound", "verified_hinf_upper", "HINF_VERIFY_INFLATIONS"]
 
@@ -240,7 +240,7 @@ def verified_hinf_upper(A, B, C, D, upper: float, lower: float, balance) -> Hinf
     upper, lower : float
         The bisection's interval (``lower`` is stored as information only).
     balance : ndarray
-        Diagonal balancing of ``A`` (:func:`~hai_analysis.certify._hinf.balance_diagonal`).
+        Diagonal balancing of ``A`` (:func:`~hai_analysis.certify.linear._hinf.balance_diagonal`).
 
     Raises
     ------

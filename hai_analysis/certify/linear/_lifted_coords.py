@@ -1,6 +1,6 @@
 """The lifted method's coordinates: a change of state coordinates and a unit of time, both stored.
 
-The claim of :mod:`hai_analysis.certify._lifted` is the same in every coordinates and every unit of time,
+The claim of :mod:`hai_analysis.certify.linear._lifted` is the same in every coordinates and every unit of time,
 but its Taylor bound is built from norms and is not: the search and ``verify`` work with
 
     A_b = u S^-1 A S,   A_cl_b = u S^-1 (A + BKC) S,   S = diag(left) D diag(right),

@@ -18,7 +18,7 @@ imaginary axis.  The test is decided in two steps:
    ``g`` is above the norm.
 
 The bisection's upper end is then **proved** an upper bound (or raised until it is) by
-:func:`~hai_analysis.certify._hinf_verify.verified_hinf_upper`: the bounded-real inequality at that
+:func:`~hai_analysis.certify.linear._hinf_verify.verified_hinf_upper`: the bounded-real inequality at that
 ``gamma``, checked on the exact rational matrices of the given floats.  That is what :func:`hinf_norm`
 returns, so it is an upper bound of the norm whatever the rounding of the bisection (which depends on
 the BLAS kernel for ill-conditioned loops); :func:`hinf_bound` returns the record of how it was proved.
@@ -38,10 +38,10 @@ import math
 import numpy as np
 from scipy.linalg import eig, matrix_balance
 
-from .._errors import ParameterError
+from ..._errors import ParameterError
 from ._freqresp import sigma_max
 from ._hinf_verify import HinfBound, verified_hinf_upper
-from .core._status import NumericalError
+from ..core._status import NumericalError
 
 __all__ = ["hinf_norm", "hinf_bound", "normalised_realisation", "sigma_max", "balance_diagonal"]
 

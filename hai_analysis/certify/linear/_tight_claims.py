@@ -1,4 +1,4 @@
-"""The tight method's inequalities, stated once (:mod:`hai_analysis.certify._tight` for their meaning).
+"""The tight method's inequalities, stated once (:mod:`hai_analysis.certify.linear._tight` for their meaning).
 
 :func:`tight_family` is the list for a flow matrix ``F`` and jump ``J``; the SDP reads it with affine
 unknowns (:class:`~._tight_sdp.TightSDP`, balanced and time-normalised ``F``), the recheck and the verifier
@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .core import FLOAT, Algebra, MatrixClaim
+from ..core import FLOAT, Algebra, MatrixClaim
 
 __all__ = ["TightStrictness", "tight_family", "tight_claims"]
 

@@ -1,7 +1,7 @@
 """Bounded-real-lemma LMIs for the emulation constants ``gamma`` and ``L``.
 
 Both LMIs are solved for the balanced, normalised realisation of
-:func:`~hai_analysis.certify._hinf.normalised_realisation` (``A = a T An T^-1``,
+:func:`~hai_analysis.certify.linear._hinf.normalised_realisation` (``A = a T An T^-1``,
 ``B = b T Bn``, ``C = c Cn T^-1``, ``T`` the diagonal balancing of ``A``, ``a`` its
 spectral radius), so the SDP sees numbers of order one whatever the units.  With ``gn = gamma a / (b c)`` and
 ``P = (c^2 / a) T^-T Pn T^-1`` the original bounded-real matrix is the congruence
@@ -23,8 +23,8 @@ import numpy as np
 from scipy.linalg import matrix_balance, solve_continuous_are
 
 from ._hinf import normalised_realisation
-from .core import FLOAT, SDP, Algebra, Bound, MatrixClaim, float_margins, sdp_constraints
-from .core._status import CertificateStatus, Margin, SolveOutcome, solve_problem
+from ..core import FLOAT, SDP, Algebra, Bound, MatrixClaim, float_margins, sdp_constraints
+from ..core._status import CertificateStatus, Margin, SolveOutcome, solve_problem
 
 __all__ = ["brl_matrix", "closed_form_claims", "brl_claims", "l_bound_claim", "bounded_real_gamma", "certify_brl", "riccati_brl", "BRLResult", "balancing"]
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .._errors import ParameterError
+from ..._errors import ParameterError
 
 __all__ = ["closed_form_tau", "phi_ode_tau"]
 

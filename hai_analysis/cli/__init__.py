@@ -21,14 +21,14 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__
-from ._atomic import check_not_another_run, check_out_folder, out_lock, staged_folder
-from ._cli_common import EXIT_NEGATIVE, HaiGroup, set_output_level
-from ._cli_common import emit as _emit
-from ._cli_common import fail as _fail
-from ._cli_common import OutPath, progress_bar, quiet_option, say
-from ._errors import HaiError
-from ._input import MAX_HORIZON
+from .. import __version__
+from .._atomic import check_not_another_run, check_out_folder, out_lock, staged_folder
+from ._common import EXIT_NEGATIVE, HaiGroup, set_output_level
+from ._common import emit as _emit
+from ._common import fail as _fail
+from ._common import OutPath, progress_bar, quiet_option, say
+from .._errors import HaiError
+from .._input import MAX_HORIZON
 
 
 def _lock(out_dir) -> ExitStack:
@@ -70,7 +70,7 @@ def models(ctx, as_json) -> None:
     `hai-analysis models check FILE` parses a model file and reports on it."""
     if ctx.invoked_subcommand is not None:
         return
-    from .library import MODELS
+    from ..library import MODELS
 
     out, lines = [], []
     for m in MODELS.values():
@@ -94,7 +94,7 @@ def models(ctx, as_json) -> None:
 @click.argument("path", type=click.Path(dir_okay=False, path_type=Path))
 def models_check(path) -> None:
     """Parse the model file PATH (never executed) and report its blocks, samplers and missions."""
-    from .modelfile import check_model
+    from ..modelfile import check_model
 
     try:
         if not path.is_file():
@@ -116,9 +116,9 @@ def models_export(name, out, force, overrides) -> None:
     """Write the built-in model NAME as a model file that compiles to the same loop (checked)."""
     import dataclasses
 
-    from ._atomic import atomic_write, check_out_file
-    from .library import parse_overrides, resolve_model
-    from .library import export_model
+    from .._atomic import atomic_write, check_out_file
+    from ..library import parse_overrides, resolve_model
+    from ..library import export_model
 
     try:
         check_out_file(out, force=force)
@@ -158,15 +158,15 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
 
     The outputs are written together into a temporary folder beside --out and then moved into it, so a
     failure leaves the old outputs of --out as they were."""
-    from .library import parse_overrides, resolve_model
-    from .reporting import atomic_write_text, run_figures, run_summary
-    from .simulate import simulate as run
+    from ..library import parse_overrides, resolve_model
+    from ..reporting import atomic_write_text, run_figures, run_summary
+    from ..simulate import simulate as run
 
     try:
         if tau is not None and (tau_p is not None or tau_c is not None):
             raise click.UsageError("give either --tau or --tau-p/--tau-c, not both")
         if not 0 < horizon <= MAX_HORIZON:                    # also refuses NaN
-            from .simulate import DEFAULT_MAX_STEP
+            from ..simulate import DEFAULT_MAX_STEP
 
             cost = (f": {horizon:g} s would be {horizon / DEFAULT_MAX_STEP:.0e} grid points at max_step "
                     f"{DEFAULT_MAX_STEP:g} s, the cap allows {MAX_HORIZON / DEFAULT_MAX_STEP:.0e}"
@@ -246,8 +246,8 @@ def simulate(model, overrides, mission, tau, tau_p, tau_c, k_p, horizon, jump_or
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 def check_assumptions_cmd(model, overrides, samples, seed, as_json):
     """Report the paper's Assumptions 1-7, each as holds / fails with evidence and a witness."""
-    from .library import parse_overrides, resolve_model
-    from .loop import check_assumptions
+    from ..library import parse_overrides, resolve_model
+    from ..loop import check_assumptions
 
     try:
         spec, _config, loop, params = resolve_model(model, parse_overrides(overrides))
@@ -269,8 +269,8 @@ def paper(out_dir, as_json, quiet, force):
     """Reproduce the paper's example: figures 2-7 and its reported numbers side by side.
 
     Takes about 6 s (measured on 2 cores); the outputs are written together (all or nothing) into --out."""
-    from .reporting import make_figures, paper_report, run_paper_missions
-    from .reporting import atomic_write_text
+    from ..reporting import make_figures, paper_report, run_paper_missions
+    from ..reporting import atomic_write_text
 
     try:
         check_out_folder(out_dir, ("report.json",))
@@ -293,13 +293,10 @@ def paper(out_dir, as_json, quiet, force):
     _emit(data, as_json, f"{report}\nwrote {len(figures)} figures and report.json to {out_dir}")
 
 
-from ._cli_certify import register as _register_certify  # noqa: E402
-from ._cli_validate import register as _register_validate  # noqa: E402
-from ._cli_validate import validate_command as _validate_command  # noqa: E402
+from ._certify import register as _register_certify  # noqa: E402
+from ._validate import register as _register_validate  # noqa: E402
+from ._validate import validate_command as _validate_command  # noqa: E402
 
 _register_validate(main)
 _register_certify(main)
 main.add_command(_validate_command(), "validate")      # for every certificate kind, after the sweep commands
-
-if __name__ == "__main__":  # pragma: no cover
-    main()

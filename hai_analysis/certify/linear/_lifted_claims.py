@@ -1,4 +1,4 @@
-"""The lifted method's matrix inequalities, stated once (:mod:`hai_analysis.certify._lifted` for their meaning).
+"""The lifted method's matrix inequalities, stated once (:mod:`hai_analysis.certify.linear._lifted` for their meaning).
 
 * :func:`end_claim`: at one end of a cell of ``s = sqrt(h)``, ``-sym N(P) - c t I > 0`` with
   ``N(P) = [[K11'P + P K11 + eps P, K12'P], [P K12, -P]]`` (:func:`end_matrix`), ``c`` the cell's Taylor
@@ -14,7 +14,7 @@ The search reads them with affine unknowns (:mod:`._lifted_sdp`), the covering a
 
 from __future__ import annotations
 
-from .core import FLOAT, Algebra, MatrixClaim
+from ..core import FLOAT, Algebra, MatrixClaim
 
 __all__ = ["end_matrix", "end_claim", "point_claim"]
 

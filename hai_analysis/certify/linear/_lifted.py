@@ -36,10 +36,10 @@ grid values and the growth ``e^{||A|| du}`` inside each cell (Frobenius norms, w
 spectral ones); then, by the chain rule in ``s``,
 ``c_2 = 4 d_1 + 8 s^2 d_2 + 6 s d_1 + 4 s^3 d_2`` at the cell's upper end (``d_k`` the bounds above).
 Everything is done in coordinates ``x = S x_b`` and a unit of time chosen for a small Taylor bound
-(:mod:`~hai_analysis.certify._lifted_coords`: a diagonal balancing of ``A_cl`` or a Lyapunov similarity that
+(:mod:`~hai_analysis.certify.linear._lifted_coords`: a diagonal balancing of ``A_cl`` or a Lyapunov similarity that
 makes ``A_cl`` contractive, and a power of two near ``tau``; stored): the claim depends on neither.  The
 functions below take ``A``, ``A_cl``, ``eps`` and ``h`` in that unit.  The search for ``P`` and ``tau``:
-:mod:`hai_analysis.certify._lifted_search`.
+:mod:`hai_analysis.certify.linear._lifted_search`.
 """
 
 from __future__ import annotations
@@ -51,8 +51,8 @@ from scipy.linalg import expm
 
 from ._lifted_coords import LIFTED_MAX_SIMILARITY_COND, balanced_data, lifted_coordinates, lifted_similarity
 from ._lifted_claims import end_claim
-from .core import MatrixClaim, float_margins
-from .core._status import Margin
+from ..core import MatrixClaim, float_margins
+from ..core._status import Margin
 
 __all__ = ["lifted_coordinates", "lifted_similarity", "cover", "Cell", "cell_local", "cell_c2", "lifted_cells",
            "affine_ends", "cell_ends", "lifted_lmis", "lifted_claims", "lifted_margins", "balanced_data",

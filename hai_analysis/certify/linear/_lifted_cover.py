@@ -1,6 +1,6 @@
 """Covering ``[0, sqrt(tau)]`` by cells for one fixed ``P``: the lifted method's refinement done in numpy.
 
-The lifted LMIs (:mod:`hai_analysis.certify._lifted`) on a cell ``[lo, hi]`` of ``s = sqrt(h)`` are, for
+The lifted LMIs (:mod:`hai_analysis.certify.linear._lifted`) on a cell ``[lo, hi]`` of ``s = sqrt(h)`` are, for
 fixed ``P`` and ``p_bar``, two eigenvalue tests: with ``w`` the half-width and ``c_2`` the cell's
 second-derivative bound,
 
@@ -11,14 +11,14 @@ slack covers: ``r >= 1`` proves the cell.  A cell with ``0 < r < 1`` is split in
 ``ceil(sqrt(LIFTED_SPLIT_TARGET / r))`` cells (the Taylor term shrinks with the square of the width); a cell
 whose affine ends are not negative definite is halved if ``P`` still satisfies the point LMI at its
 midpoint, and otherwise ``P`` itself fails there and the covering stops.  No SDP is solved: the search
-(:func:`~hai_analysis.certify._lifted.lifted_feasible`) solves its max-theta SDP on a coarse grid and asks
+(:func:`~hai_analysis.certify.linear._lifted.lifted_feasible`) solves its max-theta SDP on a coarse grid and asks
 this module to cover the interval with the ``P`` found, which needs far fewer and smaller solves than
 refining the SDP's own grid (each solve's cost grows with its number of cells).
 
 Refining never loosens a cell already proved: ``c_2`` depends on the running maximum of the cells' bounds
 ``||e^{A lo^2}||_F e^{||A||_F (hi^2 - lo^2)}`` of ``sup ||e^{Au}||``, and a piece's bound is at most its
 parent's (``||e^{A u}||_2 <= e^{||A||_F u}``).  The result is still only a candidate: the caller recomputes
-every LMI from the final edges (:func:`~hai_analysis.certify._lifted.lifted_margins`).
+every LMI from the final edges (:func:`~hai_analysis.certify.linear._lifted.lifted_margins`).
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def cover_interval(cell_local, c2_of, ends_of, P, p_bar, eps, mu, edges, split_t
     Parameters
     ----------
     cell_local : callable ``(lo, hi) -> (e_bound, Psi, dPsi)``
-        A cell's own data (:func:`~hai_analysis.certify._lifted.cell_local`).
+        A cell's own data (:func:`~hai_analysis.certify.linear._lifted.cell_local`).
     c2_of : callable ``(emax, hi) -> c_2``
         The second-derivative bound from the running maximum of ``e_bound`` (vectorised).
     ends_of : callable ``(lo, hi, Psi, dPsi) -> [(K11, K12), (K11, K12)]``

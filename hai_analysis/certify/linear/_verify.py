@@ -13,8 +13,8 @@ from ._loop import LinearLoop
 from ._periodic import exact_periodic_limit
 from ._lmi import closed_form_claims
 from ._tight import tight_claims
-from .core import EXACT, ExactMatrix, MatrixClaim, exact_proofs, float_margins
-from .core._status import CertificateStatus
+from ..core import EXACT, ExactMatrix, MatrixClaim, exact_proofs, float_margins
+from ..core._status import CertificateStatus
 from ._tau import phi_ode_tau
 
 __all__ = ["verify", "VerificationReport", "Check"]

@@ -42,11 +42,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._errors import ParameterError
+from ..._errors import ParameterError
 from ._hinf import balance_diagonal
 from ._loop import LinearLoop
-from .core import float_margins
-from .core._status import CertificateStatus, Margin, NumericalError, SolveOutcome
+from ..core import float_margins
+from ..core._status import CertificateStatus, Margin, NumericalError, SolveOutcome
 from ._tight_claims import tight_claims
 from ._tight_sdp import TightSDP, cascade_basis
 
@@ -106,7 +106,7 @@ class _TightProblem:
     """The SDP for one loop and grid, assembled once (:class:`~._tight_sdp.TightSDP`), solved at any ``tau``.
 
     Solved in balanced, time-normalised coordinates: ``xi = T xi~`` with ``T = diag(t)``
-    (:func:`~hai_analysis.certify._hinf.balance_diagonal` of ``F``), ``F~ = T^-1 F T``, and time measured in units of
+    (:func:`~hai_analysis.certify.linear._hinf.balance_diagonal` of ``F``), ``F~ = T^-1 F T``, and time measured in units of
     ``1/omega``, ``omega = ||F~||_2`` (the parameter is ``tau omega``).  The flow LMI asks
     ``dP/deta + F'P + PF <= -omega I`` (``-I`` in normalised time), so the SDP is the same for
     ``A, B -> s A, s B`` up to rounding and its ``tau`` scales by ``1/s``.  ``P_k = T^-T P~_k T^-1``

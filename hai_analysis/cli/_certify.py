@@ -18,16 +18,16 @@ from pathlib import Path
 
 import click
 
-from ._cli_common import EXIT_NEGATIVE
-from ._cli_common import emit as _emit
-from ._cli_common import exit_status
-from ._cli_common import fail as _fail
-from ._cli_common import OutPath, progress_bar, quiet_option, say
-from ._cli_models import is_file_model as _is_file_model
-from ._cli_models import is_model_file as _is_model_file
-from ._cli_models import linear as _linear
-from ._errors import HaiError
-from ._input import MAX_TAU
+from ._common import EXIT_NEGATIVE
+from ._common import emit as _emit
+from ._common import exit_status
+from ._common import fail as _fail
+from ._common import OutPath, progress_bar, quiet_option, say
+from ._models import is_file_model as _is_file_model
+from ._models import is_model_file as _is_model_file
+from ._models import linear as _linear
+from .._errors import HaiError
+from .._input import MAX_TAU, strict_number
 
 
 def _check_tau(value: float, option: str = "--tau") -> None:
@@ -44,7 +44,7 @@ COST_NOTE_CPU_S = 60.0
 def _check_cost(lin, methods, max_memory: str | None, quiet: bool, as_json: bool) -> None:
     """Before any solve on a loop file: refuse (exit 2) when a method's estimated peak memory exceeds
     ``--max-memory`` (default: the memory available now), naming the estimate; print the estimate of a long run."""
-    from .certify import available_memory, estimate_linear_cost, format_bytes, parse_memory
+    from ..certify import available_memory, estimate_linear_cost, format_bytes, parse_memory
 
     try:
         limit = available_memory() if max_memory is None else parse_memory(max_memory)
@@ -69,7 +69,7 @@ def _large_loop_note(lin, methods, quiet: bool, as_json: bool) -> None:
     """Tell the user before a tight solve on a coarse grid (above 24 reduced rows) that it takes minutes."""
     if quiet or as_json or "tight" not in methods:
         return
-    from .certify import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
+    from ..certify import TIGHT_FULL_GRID_MAX_ROWS, TIGHT_MAX_ROWS, default_segments, reduced_rows
 
     rows = reduced_rows(lin)
     if TIGHT_FULL_GRID_MAX_ROWS < rows <= TIGHT_MAX_ROWS:
@@ -95,7 +95,7 @@ def _requested(loop, tau, tau_p, tau_c):
 
 
 def _options(spec, items, manifold, no_hooks):
-    from .library import parse_overrides
+    from ..library import parse_overrides
 
     opts = dict(parse_overrides(items))
     if manifold is not None:
@@ -106,11 +106,8 @@ def _options(spec, items, manifold, no_hooks):
     for k, v in opts.items():
         if isinstance(v, str) and v.lower() in ("true", "false"):
             v = v.lower() == "true"
-        elif isinstance(v, str):
-            try:
-                v = float(v)
-            except ValueError:
-                pass
+        elif isinstance(v, str) and strict_number(v) is not None:
+            v = strict_number(v)
         typed[k] = v
     unknown = set(typed) - set(spec.certify_options)
     if unknown:
@@ -120,7 +117,7 @@ def _options(spec, items, manifold, no_hooks):
 
 
 def _builtin(model, overrides, mode, items, manifold, no_hooks, region, tau, tau_p, tau_c):
-    from .library import MODELS, builtin_problem, parse_overrides, resolve_model
+    from ..library import MODELS, builtin_problem, parse_overrides, resolve_model
 
     if model not in MODELS and not _is_model_file(model):
         raise click.UsageError(f"unknown model {model!r}: give a built-in model ({', '.join(MODELS)}), a model file or a "
@@ -185,7 +182,7 @@ MAX_TAU_HI = 1.0e4
 
 def _search_settings(method: str, front: bool, tau_hi, front_grid):
     """CertifySettings from the CLI: the linear method (one sampler), the front, the bracket and front grid."""
-    from .certify import CertifySettings
+    from ..certify import CertifySettings
 
     kw = {"front": front}
     if method in ONE_SAMPLER_METHODS:
@@ -209,7 +206,7 @@ def _search_settings(method: str, front: bool, tau_hi, front_grid):
 def _run_model(method: str, loop, problem, settings, bar):
     """The general pipeline (small gain for two samplers), the two-timer certificate (``--method two-timer``), or
     for two samplers with ``auto`` :func:`~hai_analysis.certify.certify_auto` (small gain, then two-timer)."""
-    from .certify import certify, certify_auto, certify_two_timer
+    from ..certify import certify, certify_auto, certify_two_timer
 
     if method == "two-timer":
         return certify_two_timer(loop, problem, settings, progress=bar)
@@ -245,8 +242,8 @@ def register(main: click.Group) -> None:
         """Certify MODEL: tau bounds with a checkable certificate, or 'not certified' and why."""
         from contextlib import ExitStack
 
-        from ._atomic import check_out_file, out_lock
-        from .certify import certify_linear
+        from .._atomic import check_out_file, out_lock
+        from ..certify import certify_linear
 
         try:
             for value, option in ((tau, "--tau"), (tau_p, "--tau-p"), (tau_c, "--tau-c")):
@@ -306,8 +303,8 @@ def register(main: click.Group) -> None:
     def tau_bounds(model, mode, method, manifold, items, no_hooks, region_radius, overrides, max_memory, tau_hi,
                    front_grid, as_json, quiet):
         """Print the admissible tau bounds of MODEL and, for two samplers, the trade-off front."""
-        from .certify import CertifySettings, certify_linear, exact_periodic_limit
-        from .certify import certify as run
+        from ..certify import CertifySettings, certify_linear, exact_periodic_limit
+        from ..certify import certify as run
 
         try:
             with progress_bar("tau-bounds", quiet, as_json) as bar:
@@ -363,8 +360,8 @@ def register(main: click.Group) -> None:
 
         MODEL: a linear loop file (needed for certificates of loop files), or the built-in model the
         certificate names (optional: it is rebuilt from the certificate's record)."""
-        from ._cli_models import verification
-        from .certify import load_certificate
+        from ._models import verification
+        from ..certify import load_certificate
 
         try:
             c = load_certificate(cert)

@@ -5,7 +5,7 @@ fix; nothing is written), 130 interrupted (Ctrl-C): the finished parts are kept 
 resumes from them.
 
 ``validate`` (resumable with ``--out``, outputs written together) is built by :func:`validate_command`.
-``hai_analysis._cli_certify.register`` still adds its own ``validate`` after this module's commands;
+``hai_analysis.cli._certify.register`` still adds its own ``validate`` after this module's commands;
 the command line uses this one once it adds ``validate_command()`` instead.
 """
 
@@ -21,12 +21,12 @@ from pathlib import Path
 
 import click
 
-from ._atomic import check_not_another_run, check_out_folder, staged_folder
-from ._cli_common import EXIT_NEGATIVE
-from ._cli_common import fail as _fail
-from ._cli_common import OutPath, progress_bar, quiet_option, say
-from ._errors import HaiError
-from ._input import MAX_HORIZON
+from .._atomic import check_not_another_run, check_out_folder, staged_folder
+from ._common import EXIT_NEGATIVE
+from ._common import fail as _fail
+from ._common import OutPath, progress_bar, quiet_option, say
+from .._errors import HaiError
+from .._input import MAX_HORIZON
 
 #: Finest bisection resolution of ``boundary`` [s] (a float bisection cannot go below its spacing).
 MIN_TOL = 1e-6
@@ -49,7 +49,7 @@ def _check_boundary_options(tau_lo, tau_hi, tol, horizon, certified_tau) -> None
 
 def _interrupted(what: str) -> None:
     """Ctrl-C: say what is kept and exit with :data:`~hai_analysis.validate._outdir.EXIT_INTERRUPTED` (no traceback)."""
-    from .validate import EXIT_INTERRUPTED
+    from ..validate import EXIT_INTERRUPTED
 
     say(f"interrupted: {what}", err=True)
     sys.exit(EXIT_INTERRUPTED)
@@ -90,10 +90,10 @@ def register(main: click.Group) -> None:
         """Run the sweep described by the TOML file SPEC (resumes an interrupted run in --out).
 
         SPEC names any built-in model in [model] name (docs/sweeps.md)."""
-        from .validate import SweepSpec, run_sweep
-        from .validate import PartFileWarning
-        from .validate import parts_dir_of
-        from .validate import chunk_plan
+        from ..validate import SweepSpec, run_sweep
+        from ..validate import PartFileWarning
+        from ..validate import parts_dir_of
+        from ..validate import chunk_plan
 
         parsed = None
         try:
@@ -143,9 +143,9 @@ def register(main: click.Group) -> None:
         Convergence is the model's criterion (its registry hook, else the distance to its operating point)."""
         from contextlib import ExitStack
 
-        from ._atomic import atomic_write, out_lock
-        from .library import MODELS, parse_overrides, resolve_model
-        from .validate import empirical_boundary, model_convergence
+        from .._atomic import atomic_write, out_lock
+        from ..library import MODELS, parse_overrides, resolve_model
+        from ..validate import empirical_boundary, model_convergence
 
         files = ("boundary.csv", "boundary.png")
         held = ExitStack()
@@ -229,14 +229,14 @@ def validate_command() -> click.Command:
         --falsify do not apply); for built-in models it is optional (rebuilt from the certificate).
         With --out, an interrupted run (Ctrl-C, a killed process) resumes when the same command is run again.
         The certificate is verified first (as by ``verify``); one that verify rejects is refused."""
-        from ._atomic import atomic_write
-        from ._cli_models import model_of, rebuilt as _rebuilt, verification
-        from .certify import load_certificate
-        from .validate import falsify_certificate, validate_any
-        from .validate import ARC_BATCH
-        from .validate import VALIDATION_HORIZON
-        from .validate import PartFileWarning, folder_lock, remove_if_empty, remove_parts
-        from .validate import validation_parts
+        from .._atomic import atomic_write
+        from ._models import model_of, rebuilt as _rebuilt, verification
+        from ..certify import load_certificate
+        from ..validate import falsify_certificate, validate_any
+        from ..validate import ARC_BATCH
+        from ..validate import VALIDATION_HORIZON
+        from ..validate import PartFileWarning, folder_lock, remove_if_empty, remove_parts
+        from ..validate import validation_parts
 
         parts = None
         caught = []

@@ -6,11 +6,11 @@ import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .._errors import CertificateError
-from .._input import is_number
-from ._json_file import check_keys, load_json, save_json
-from ._schema import check_schema, schema_path
-from .core._status import CertificateStatus, Margin
+from ..._errors import CertificateError
+from ..._input import is_number
+from .._json_file import check_keys, load_json, save_json
+from .._schema import check_schema, schema_path
+from ..core._status import CertificateStatus, Margin
 
 __all__ = ["Certificate", "FORMAT_VERSION", "SCHEMA_PATH", "REQUIRED_KEYS"]
 
@@ -22,6 +22,8 @@ SCHEMA_PATH = schema_path(LINEAR_SCHEMA)
 REQUIRED_KEYS = ("format_version", "method", "status", "reason", "loop", "fingerprint", "tau_star",
                  "tau_periodic_exact", "constants", "lyapunov", "margins", "solver", "timings")
 METHODS = ("closed-form", "tight", "lifted")
+#: The method of :func:`~._certify.certify_linear` when none is given (0.999 of the exact limit on the corpus).
+DEFAULT_LINEAR_METHOD = "lifted"
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,7 @@ class Certificate:
         Closed form: ``gamma``, ``L``, ``lam`` (+ cross-checks); tight: ``segments``, ``timer``;
         lifted: ``eps`` (per second), ``p_bar``, ``edges`` (on ``s = sqrt(h / time_unit)``), ``rate``, the
         coordinates ``balance``, ``similarity``, ``balance_right`` (the factors present) and ``time_unit``
-        (:class:`~hai_analysis.certify._lifted_coords.LiftedCoordinates`).
+        (:class:`~hai_analysis.certify.linear._lifted_coords.LiftedCoordinates`).
     lyapunov : dict
         Closed form: ``{"P": P}``; tight: ``{"P_grid": [P_0, ..., P_N]}``; lifted: ``{"P": P}`` in the
         coordinates ``x_b = S^-1 x``.

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .._errors import ModelDimensionError, ParameterError
-from .._input import is_number, load_data
-from .core import FLOAT, Algebra
+from ..._errors import ModelDimensionError, ParameterError
+from ..._input import is_number, load_data
+from ..core import FLOAT, Algebra
 
 __all__ = ["LinearLoop", "MAX_FILE_DIM"]
 
@@ -19,7 +19,7 @@ _FILE_KEYS = {"A", "B", "K", "C", "name"}
 #: Largest dimension (rows or columns) of any matrix in a loop file, so at most this many states, inputs
 #: and outputs: a bound on what reading a file may cost, checked before the matrices are built.  What a
 #: certification may cost is decided from the loop's size before any solve, by the estimate of
-#: :mod:`~hai_analysis.certify._resources` against ``--max-memory`` (a 60-state loop is certified by the lifted
+#: :mod:`~hai_analysis.certify.linear._resources` against ``--max-memory`` (a 60-state loop is certified by the lifted
 #: method from the CLI; a 200-state loop is read, and refused by the estimate on a machine without the memory).
 MAX_FILE_DIM = 200
 #: What a loop file is, as named in the messages of :meth:`LinearLoop.from_file`.
@@ -39,7 +39,7 @@ def _check_entries(value, key: str, limit: int | None) -> None:
                              f"(list of rows), e.g. {key} = [[0.0, 1.0]]")
     if limit is not None and len(value) > limit:
         raise ParameterError(f"'{key}' has {len(value)} rows, above the limit of {limit} for a loop file "
-                             f"(hai_analysis.certify._loop.MAX_FILE_DIM). Fix: give a loop of at most {limit} "
+                             f"(hai_analysis.certify.linear._loop.MAX_FILE_DIM). Fix: give a loop of at most {limit} "
                              "states, inputs and outputs")
     for i, row in enumerate(value):
         entries = row if isinstance(row, (list, tuple, np.ndarray)) else [row]

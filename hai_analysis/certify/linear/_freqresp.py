@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .core._status import NumericalError
+from ..core._status import NumericalError
 
 __all__ = ["sigma_max"]
 

@@ -7,14 +7,14 @@ Variables ``x = [svec-entries of P; theta]``: ``P = sum_l x_l B_l`` over the sym
 * ``I - P >= 0`` (the normalisation ``p_bar = 1``: the LMIs are homogeneous in ``(P, p_bar)``);
 * per cell and end, ``-N(P) - (theta c + mu) I >= 0`` with ``N(P) = [[K11'P + P K11 + eps P, K12'P],
   [P K12, -P]]`` and ``c = (w^2/2) c_2`` the cell's Taylor coefficient
-  (:func:`~hai_analysis.certify._lifted.cell_ends`).
+  (:func:`~hai_analysis.certify.linear._lifted.cell_ends`).
 
 The Taylor coefficients enter divided by their largest, ``theta_scale`` (the variable is
 ``theta' = theta theta_scale``): on a coarse grid ``c`` reaches 1e6 and ``theta`` 1e-6, and the unscaled
 solve ended ``AlmostSolved`` (``random-019``, 7 states) where the scaled one is ``Solved``.
 
 Objective: maximise ``theta``.  ``theta >= 1`` means that every bounded LMI of
-:func:`~hai_analysis.certify._lifted.lifted_lmis` holds with ``p_bar = 1`` and margin ``mu``; ``theta < 1``
+:func:`~hai_analysis.certify.linear._lifted.lifted_lmis` holds with ``p_bar = 1`` and margin ``mu``; ``theta < 1``
 says by how much the Taylor terms are too large, and the cells whose own ratio (slack over ``c``) is below 1
 are the ones to split.  The lower-right block forces ``P >= (theta c + mu) I > 0``.  Maximising the worst
 ratio is better conditioned than minimising ``p_bar`` under ``P >= I`` (the earlier form: its solves ended
@@ -24,7 +24,7 @@ Both SDPs are read from the claims of :mod:`._lifted_claims` with affine unknown
 (:func:`~hai_analysis.certify.core.conic_data`); nothing here restates an inequality.
 
 A solve is only a candidate: the caller recomputes every margin in numpy
-(:func:`~hai_analysis.certify._lifted.lifted_margins`).
+(:func:`~hai_analysis.certify.linear._lifted.lifted_margins`).
 """
 
 from __future__ import annotations
@@ -33,9 +33,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._lifted_claims import end_claim, point_claim
-from .core import AFFINE, AffineMatrix, Bound, conic_data
-from .core._clarabel import RETRY_SETTINGS, solve_clarabel, svec_pairs
-from .core._status import SolveOutcome
+from ..core import AFFINE, AffineMatrix, Bound, conic_data
+from ..core._clarabel import RETRY_SETTINGS, solve_clarabel, svec_pairs
+from ..core._status import SolveOutcome
 
 __all__ = ["LiftedSDP", "PointSDP"]
 
@@ -74,7 +74,7 @@ class LiftedSDP:
     Parameters
     ----------
     ends : sequence of (K11, K12, c)
-        For every cell end, the matrices of the affine part (:func:`~hai_analysis.certify._lifted._ends`)
+        For every cell end, the matrices of the affine part (:func:`~hai_analysis.certify.linear._lifted._ends`)
         and the Taylor coefficient ``c`` of ``p_bar I``.
     n : int
         State dimension.
@@ -137,7 +137,7 @@ class PointSDP(LiftedSDP):
     ``Gamma' P Gamma`` linearly): per point ``h``, :func:`~._lifted_claims.point_claim` with the weight
     ``theta`` and the margin ``mu I``, and ``I - P >= 0``.
 
-    Only a source of ``P`` for the numpy covering (:mod:`~hai_analysis.certify._lifted_cover`), which proves
+    Only a source of ``P`` for the numpy covering (:mod:`~hai_analysis.certify.linear._lifted_cover`), which proves
     the ``2n``-row bounded LMIs: cones of ``n`` rows instead of ``2n`` cut the solve of the 30-state loop
     of the tests from 95 s to about a second.
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from .._errors import ParameterError
+from ..._errors import ParameterError
 from ._loop import LinearLoop
 
 __all__ = ["classic_loops", "random_loop", "linear_corpus"]

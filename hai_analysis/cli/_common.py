@@ -94,7 +94,7 @@ class HaiGroup(click.Group):
             # Ctrl-C in a command that does not say more itself (validate and sweep say what they kept): exit
             # 130 like a shell, not click's "Aborted!" with 1, which the exit-code contract reads as a negative
             # outcome.  Outputs are published atomically at the end, so an interrupted run wrote none.
-            from .validate import EXIT_INTERRUPTED
+            from ..validate import EXIT_INTERRUPTED
 
             say(f"interrupted: {ctx.invoked_subcommand or ctx.info_name} stopped before publishing any output",
                 err=True)
@@ -114,7 +114,7 @@ def fail(exc: Exception) -> None:
     user's fault: it exits with :data:`EXIT_INTERNAL` and asks for a report instead. With ``--debug`` the
     traceback is printed first.
     """
-    from .certify import NumericalError
+    from ..certify import NumericalError
 
     _traceback(exc)
     if isinstance(exc, (NumericalError, ArithmeticError)):
@@ -149,7 +149,7 @@ def quiet_option(fn):
 
 def progress_bar(desc: str, quiet: bool, as_json: bool, unit: str = "step"):
     """The command's progress bar: never with ``--quiet`` or ``--json`` (see :mod:`hai_analysis._progress`)."""
-    from ._progress import Progress
+    from .._progress import Progress
 
     return Progress(desc, unit=unit, disable=quiet or as_json)
 

@@ -1,13 +1,13 @@
 """The lifted method's search: ``P`` and the cells for one ``tau``, and the bisection on ``tau``.
 
-The LMIs and the claim they prove: :mod:`hai_analysis.certify._lifted`.
+The LMIs and the claim they prove: :mod:`hai_analysis.certify.linear._lifted`.
 
 For one ``tau`` (:func:`lifted_feasible`), in coordinates ``x = S x_b`` chosen for a small Taylor bound
-(:func:`~hai_analysis.certify._lifted.lifted_coordinates`; the claim does not depend on them):
+(:func:`~hai_analysis.certify.linear._lifted.lifted_coordinates`; the claim does not depend on them):
 
 1. **Point phase** (:func:`_point_search`).  ``P`` maximises ``theta`` subject to ``P <= I`` and, at 9 grid
    points ``h_i`` of ``[0, tau]`` (uniform in ``s = sqrt(h)``), ``M(h_i) + eps P + theta c_2 I <= 0`` in
-   ``n``-row form (:class:`~hai_analysis.certify._lifted_sdp.PointSDP`; ``c_2`` the Taylor coefficient there,
+   ``n``-row form (:class:`~hai_analysis.certify.linear._lifted_sdp.PointSDP`; ``c_2`` the Taylor coefficient there,
    so that the cells the point will need come out of similar width).  For that fixed ``P`` the cells are
    refined in numpy until every bounded cell LMI holds (:func:`~._lifted_cover.cover_interval`: two
    eigenvalue tests per cell, a cell of ratio ``r < 1`` split into ``ceil(sqrt(1.5 / r))``).  Where ``P``
@@ -19,12 +19,12 @@ For one ``tau`` (:func:`lifted_feasible`), in coordinates ``x = S x_b`` chosen f
    inaccurate max-theta attempts took 53 s, the feasibility form 4 s).
 2. **Cell phase** (only when the point phase fails, ``refine`` is set and the loop has at most
    :data:`LIFTED_CELL_PHASE_MAX_STATES` states): the max-theta SDP over the bounded LMIs of
-   every cell (:class:`~hai_analysis.certify._lifted_sdp.LiftedSDP`; homogeneous in ``(P, p)``, so ``p = 1``):
+   every cell (:class:`~hai_analysis.certify.linear._lifted_sdp.LiftedSDP`; homogeneous in ``(P, p)``, so ``p = 1``):
    ``theta >= 1`` is a candidate; otherwise its ``P`` is tried in the covering, and cells of ratio below 1 are
    split for the next round.  One solve over hundreds of ``2n``-row cones per round, hence second.
 
 Every candidate is rechecked on its final cells without the solver
-(:func:`~hai_analysis.certify._lifted.lifted_margins`), and only ``P`` of a ``Solved`` SDP is used.
+(:func:`~hai_analysis.certify.linear._lifted.lifted_margins`), and only ``P`` of a ``Solved`` SDP is used.
 Why the point phase: the cell phase took 70 s (median) on 7-8-state loops of the 52-loop corpus and
 ran out of 120 s on eight of them; the point phase certifies all 52 at ``1 - 2^-10`` of the periodic
 limit, 7-8 states in about 0.6 s, and the 30-state loop of the tests in 16 s.  ``tau`` is bisected below
@@ -41,10 +41,10 @@ import numpy as np
 from ._lifted import (LIFTED_DECAY_FRACTION, LIFTED_MARGIN_REL, _phis, affine_ends, cell_c2, cell_ends, cell_local,
                       cover, lifted_cells, lifted_lmis, lifted_margins)
 from ._lifted_coords import LiftedCoordinates, balanced_data, lifted_coordinates, lifted_similarity, time_unit
-from .core._clarabel import RETRY_SETTINGS
+from ..core._clarabel import RETRY_SETTINGS
 from ._lifted_cover import cover_interval
 from ._lifted_sdp import LiftedSDP, PointSDP
-from .core._status import CertificateStatus
+from ..core._status import CertificateStatus
 
 __all__ = ["LiftedSolution", "lifted_feasible", "lifted_tau", "cell_ratios"]
 
@@ -90,7 +90,7 @@ class LiftedSolution:
         ``P <= p_bar I``.
     t : LiftedCoordinates
         The coordinates ``x = S x_b`` and the time unit ``u``
-        (:class:`~hai_analysis.certify._lifted_coords.LiftedCoordinates`).
+        (:class:`~hai_analysis.certify.linear._lifted_coords.LiftedCoordinates`).
     edges : numpy.ndarray
         Cell edges on ``[0, sqrt(tau / u)]``.
     eps : float

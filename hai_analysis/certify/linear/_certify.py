@@ -8,14 +8,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from .._errors import ParameterError
-from ._certificate import METHODS, Certificate
+from ..._errors import ParameterError
+from ._certificate import DEFAULT_LINEAR_METHOD, METHODS, Certificate
 from ._hinf import balance_diagonal, hinf_bound
 from ._lmi import bounded_real_gamma, certify_brl, l_bound_claim, riccati_brl
 from ._loop import LinearLoop
-from .core import FLOAT, Algebra, float_margins
+from ..core import FLOAT, Algebra, float_margins
 from ._periodic import exact_periodic_limit, periodic_scan_end
-from .core._status import CertificateStatus, NumericalError, solver_record
+from ..core._status import CertificateStatus, NumericalError, solver_record
 from ._tau import closed_form_tau
 from ._lifted import LIFTED_MARGIN_REL
 from ._lifted_rate import lifted_max_rate, rate_bound
@@ -250,10 +250,10 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
     method : {"tight", "closed-form", "lifted"}, optional
         ``"closed-form"``: emulation bound ``T(gamma, L)`` (docs/certify.md, closed form) with
         ``gamma`` from a strict bounded-real LMI; ``"tight"``: timer-dependent
-        ``P(eta)`` (see :mod:`hai_analysis.certify._tight`), bisected on tau;
+        ``P(eta)`` (see :mod:`hai_analysis.certify.linear._tight`), bisected on tau;
         ``"lifted"``: a common quadratic Lyapunov function of the sampled state
         for every interval in ``(0, tau]`` on a refined grid with a sound Taylor
-        bound (:mod:`hai_analysis.certify._lifted`), the tightest.
+        bound (:mod:`hai_analysis.certify.linear._lifted`), the tightest.
         Default: :attr:`CertifySettings.linear_method` (``"lifted"``), the one
         default of the toolkit (the CLI's ``--method auto`` uses it too).
     tau : float, optional
@@ -261,7 +261,7 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
     segments, timer :
         Grid and timer convention of the tight method; ``segments`` defaults
         by the size of its reduced SDP (12 segments up to 24 rows, 2 up to the
-        limit of 40, see :mod:`hai_analysis.certify._tight`).
+        limit of 40, see :mod:`hai_analysis.certify.linear._tight`).
     rate : {"fixed", "max"}
         Lifted method only: the certified decay rate ``eps`` of ``V`` at samples.  ``"fixed"`` (default):
         :data:`~._lifted.LIFTED_DECAY_FRACTION` of the decay rate of ``A + BKC``; ``"max"``: after ``tau``
@@ -287,9 +287,7 @@ def certify_linear(loop: LinearLoop, method: str | None = None, tau: float | Non
     ('CERTIFIED', 0.1619)
     """
     if method is None:
-        from ._problem import CertifySettings
-
-        method = CertifySettings().linear_method
+        method = DEFAULT_LINEAR_METHOD
     if not isinstance(loop, LinearLoop):
         raise ParameterError(f"loop must be a LinearLoop; got {type(loop).__name__}")
     if method not in METHODS:

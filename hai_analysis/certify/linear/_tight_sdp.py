@@ -1,6 +1,6 @@
 """The tight method's SDP assembled directly for Clarabel (sparse data, built once per loop).
 
-The problem is the one of :mod:`hai_analysis.certify._tight` in balanced, time-normalised coordinates
+The problem is the one of :mod:`hai_analysis.certify.linear._tight` in balanced, time-normalised coordinates
 (``Fn = T^-1 F T / omega``, time ``s = eta / tau`` on ``[0, 1]``, parameter ``tau_n = tau omega``):
 
 * variables: the upper triangles of ``P_0 .. P_N`` (``P_0`` without its ``x``-``e`` block, which is
@@ -30,9 +30,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._tight_claims import TightStrictness, tight_family
-from .core import AFFINE, AffineMatrix, Bound, ConicData, ConicLine, conic_data
-from .core._clarabel import CLARABEL_STATUS_TO_CVXPY, DIRECT_SOLVE_METHOD, solve_clarabel, svec_index
-from .core._status import CertificateStatus, SolveOutcome
+from ..core import AFFINE, AffineMatrix, Bound, ConicData, ConicLine, conic_data
+from ..core._clarabel import CLARABEL_STATUS_TO_CVXPY, DIRECT_SOLVE_METHOD, solve_clarabel, svec_index
+from ..core._status import CertificateStatus, SolveOutcome
 
 __all__ = ["TightSDP", "CLARABEL_STATUS_TO_CVXPY", "DIRECT_SOLVE_METHOD", "svec_index", "cascade_basis"]
 
@@ -95,7 +95,7 @@ class TightSDP:
     segments : int
         Grid segments ``N``.
     timer : {"elapsed", "remaining"}
-        Timer convention (see :mod:`hai_analysis.certify._tight`).
+        Timer convention (see :mod:`hai_analysis.certify.linear._tight`).
     jump_margin : float
         ``mu_k = jump_margin k / N``.
     """

@@ -1,0 +1,5 @@
+"""``python -m hai_analysis.cli``: the command line."""
+
+from . import main
+
+main()
