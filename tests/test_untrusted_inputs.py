@@ -159,8 +159,8 @@ def test_a_fifo_where_simulate_writes_its_summary_is_refused(runner, tmp_path):
     out = tmp_path / "sim"
     out.mkdir()
     os.mkfifo(out / "summary.json")
-    res = runner.invoke(main, ["simulate", "--model", "tabuada2007", "--horizon", "1", "--no-figures", "--out", str(out),
-                               "--force"])
+    res = runner.invoke(main, ["simulate", "--model", "tabuada2007", "--horizon", "1", "--no-figures", "--out",
+                               str(out), "--force"])
     assert res.exit_code == EXIT_USAGE, res.output
     assert "summary.json is not a regular file" in res.output
 
@@ -211,7 +211,7 @@ def test_numbers_on_the_command_line_are_read_strictly(runner, value):
     """``--set k_p=1_0`` was read as 10 (Python's float accepts underscores), ``nan`` and ``inf`` as numbers."""
     res = runner.invoke(main, ["certify", "search_and_rescue", "--set", f"k_p={value}", "--tau", "0.5", "--no-front"])
     assert res.exit_code == EXIT_USAGE, res.output
-    assert f"parameter 'k_p' needs a finite decimal number" in res.output and repr(value) in res.output
+    assert "parameter 'k_p' needs a number (finite, in decimal notation" in res.output and repr(value) in res.output
 
 
 def test_strict_numbers_accept_plain_decimal_notation():
@@ -232,3 +232,81 @@ def test_models_check_fails_on_a_flow_that_is_not_finite(runner, tmp_path, bad):
     res = runner.invoke(main, ["models", "check", str(path)])
     assert res.exit_code == EXIT_USAGE, res.output
     assert "is not finite in x" in res.output and "OK" not in res.output
+
+
+def _edit_margin(data):
+    data["margins"][0]["value"] *= 1.01
+
+
+def _edit_periodic(data):
+    data["tau_periodic_exact"] *= 1.01
+
+
+def _edit_t_bound(data):
+    data["constants"]["T_bound"] *= 1.01
+
+
+@pytest.mark.parametrize("name, edit, check", [
+    ("tabuada2007.closed-form.json", _edit_margin, "stated margins are the recomputed ones"),
+    ("tabuada2007.tight.json", _edit_margin, "stated margins are the recomputed ones"),
+    ("zhang2001.lifted.json", _edit_margin, "stated margins are the recomputed ones"),
+    ("tabuada2007.tight.json", _edit_periodic, "stated periodic limit is the recomputed one"),
+    ("zhang2001.closed-form.json", _edit_periodic, "stated periodic limit is the recomputed one"),
+    ("tabuada2007.closed-form.json", _edit_t_bound, "stated T(gamma, L) is the phi-ODE bound"),
+])
+def test_an_edited_stated_number_of_a_linear_certificate_is_rejected_by_name(runner, tmp_path, name, edit, check):
+    """Numbers a linear certificate states were accepted when edited by 1 % (a margin, the exact periodic limit,
+    the closed-form bound): each is now recomputed and an edit is rejected with the check named."""
+    source = CERTS / "linear" / name
+    loop = CERTS / "linear" / f"{name.split('.')[0]}.loop.json"
+    assert runner.invoke(main, ["verify", str(source), str(loop)]).exit_code == 0
+    res = runner.invoke(main, ["verify", str(_edited(tmp_path, source, edit)), str(loop)])
+    assert res.exit_code == 1, res.output
+    assert res.output.startswith("rejected") and check in res.output
+
+
+SG_FORCED = CERTS / "search_and_rescue" / "forced.json"
+
+
+def _scale(path):
+    def edit(data):
+        d = data
+        for k in path[:-1]:
+            d = d[k]
+        d[path[-1]] *= 1.01
+    return edit
+
+
+@pytest.mark.parametrize("source, path, check", [
+    (SG_FORCED, ("region", "hessian_bound"), "stated region is the recomputed one"),
+    (SG_FORCED, ("region", "min_distance"), "stated region is the recomputed one"),
+    (TT_CERT, ("region", "coordinate_scale"), "stated region is the recomputed one"),
+    (SG_FORCED, ("blocks", "plant", "mu"), "plant: stated sandwich constants"),
+    (SG_CERT, ("blocks", "commander", "nu"), "commander: stated sandwich constants"),
+], ids=["sg-hessian", "sg-distance", "tt-scale", "sg-mu", "sg-nu"])
+def test_an_edited_stated_number_of_a_two_sampler_certificate_is_rejected_by_name(runner, tmp_path, source, path,
+                                                                               check):
+    """Region entries verify recomputes from the model, and the blocks' sandwich constants, were accepted when
+    edited by 1 % (verify used its own values): a stated value that differs is now rejected, named."""
+    res = runner.invoke(main, ["verify", str(_edited(tmp_path, source, _scale(path)))])
+    assert res.exit_code == 1, res.output
+    assert res.output.startswith("rejected") and check in res.output
+
+
+def _segments_float(data):
+    data["constants"]["segments"] = data["constants"]["segments"] + 0.12
+
+
+def _cells_count(data):
+    data["constants"]["cells"] += 1
+
+
+@pytest.mark.parametrize("name, edit, check", [
+    ("tabuada2007.tight.json", _segments_float, "grid shape"),
+    ("zhang2001.lifted.json", _cells_count, "lifted data shapes"),
+], ids=["tight-segments", "lifted-cells"])
+def test_edited_grid_counts_of_a_linear_certificate_are_rejected(runner, tmp_path, name, edit, check):
+    """``segments = 12.12`` passed as 12 (``int()``), a wrong cell count was not compared with the edges."""
+    loop = CERTS / "linear" / f"{name.split('.')[0]}.loop.json"
+    res = runner.invoke(main, ["verify", str(_edited(tmp_path, CERTS / "linear" / name, edit)), str(loop)])
+    assert res.exit_code == 1 and check in res.output, res.output

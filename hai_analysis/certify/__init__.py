@@ -22,7 +22,8 @@ from ._smallgain import LinearSmallGain, check_sandwich
 from .core._status import CVXPY_STATUS_TABLE, CertificateStatus, Margin
 from .linear._tau import closed_form_tau, phi_ode_tau
 from .linear._tight import tight_feasible, tight_tau
-from .linear._verify import Check, VerificationReport, verify
+from .core import Check, VerificationReport
+from .linear._verify import verify
 from ._sg_certificate import SmallGainCertificate
 from ._two_block import LinearBlock, UncertainInput, best_block, small_gain, solve_block
 from ._rescale import rescale_blocks

@@ -27,8 +27,9 @@ from ._problem import CertificationProblem, CertifySettings
 from ._tt_certificate import TwoTimerCertificate
 from ._tt_falsify import falsify_two_timer
 from ._two_timer import TT_SEGMENTS, TwoTimerSystem, structural_defects, two_timer_margins, two_timer_proofs
-from .linear._verify import VerificationReport
-from ._verify_common import MATRIX_TOL, check as _check, close as _close, exact_check, start_checks, stated_margins_check
+from .core import VerificationReport
+from ._verify_common import (MATRIX_TOL, check as _check, close as _close, exact_check, start_checks, stated_margins_check,
+                             stated_region_check)
 
 __all__ = ["verify_two_timer"]
 
@@ -118,6 +119,7 @@ def verify_two_timer(cert: TwoTimerCertificate, loop, problem: CertificationProb
                          if not bad else f"'{bad[0].name}' has lambda_min {bad[0].value:.3e} <= {bad[0].required:.3e}",
                          None if not bad else {"inequality": bad[0].name, "eigenvalue": bad[0].value}))
     checks.append(exact_check("", two_timer_proofs(fresh, P, tp, tc, a, lam)))
+    checks.append(stated_region_check(cert.region, data.region))
     level, allowed = float(cert.region["sublevel"]), region_level({**data.region, "radius": radius})
     checks.append(_check("region of attraction estimate inside the region", level <= allowed * (1 + 1e-12),
                          f"{{U <= {level:.4g}}} must lie in the region: U >= |xi|^2 needs level <= {allowed:.4g}"))

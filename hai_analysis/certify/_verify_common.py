@@ -2,26 +2,18 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from ._problem import CertificationProblem, CertifySettings
-from .linear._verify import Check
-from .core import judge
+from .core import MATRIX_TOL, Check, judge, stated_margins_check
+from .core._report import check
 
-__all__ = ["MATRIX_TOL", "FALSIFICATION_TOL", "check", "close", "start_checks", "exact_check", "stated_margins_check"]
+__all__ = ["MATRIX_TOL", "FALSIFICATION_TOL", "check", "close", "start_checks", "exact_check", "stated_margins_check",
+           "stated_region_check", "stated_sandwich_check"]
 
-#: Stored and recomputed model matrices must agree to this (relative to max(1, |M|)).
-MATRIX_TOL = 1e-8
 #: Slack of every falsification inequality on the nonlinear model (relative to ``max(1, V)``): the small-gain
 #: blocks' ``V' + aV - beta|xi_j|^2`` and the two-timer ``U' + aU``.
 FALSIFICATION_TOL = 1e-7
-
-
-def check(name: str, passed: bool, detail: str, witness=None) -> Check:
-    """A :class:`Check` whose witness (any JSON-able value) is stored as JSON."""
-    return Check(name, bool(passed), detail, "" if witness is None else json.dumps(witness, default=float))
 
 
 def close(a, b) -> bool:
@@ -54,35 +46,43 @@ def exact_check(prefix: str, proofs) -> Check:
                  None if bad is None else {"claim": bad.name})
 
 
-def _multiplier_sign(name: str) -> bool:
-    """Whether a margin is a multiplier-sign claim (``multiplier ... >= 0``, ``plant: multiplier ... >= 0``)."""
-    return "multiplier" in name and name.endswith(">= 0")
+def _differs(stored, fresh, path: str = ""):
+    """The first entry (a dotted path) where ``stored`` differs from ``fresh``: numbers within :func:`close`,
+    mappings by their keys in ``fresh`` (a key absent from ``stored`` is not a statement), the rest equal."""
+    if isinstance(fresh, dict):
+        if not isinstance(stored, dict):
+            return path or "(top)"
+        for k, v in fresh.items():
+            if k in stored:
+                bad = _differs(stored[k], v, f"{path}.{k}" if path else str(k))
+                if bad is not None:
+                    return bad
+        return None
+    try:
+        a, b = np.asarray(stored, float), np.asarray(fresh, float)
+    except (TypeError, ValueError):
+        return None if stored == fresh else path
+    return None if close(a, b) else path
 
 
-def stated_margins_check(stored, recomputed) -> Check:
-    """The margins a certificate states against the ones ``verify`` recomputed from its matrices: every stored
-    margin must be one of the recomputed claims (by name) with the same value and requirement (to
-    :data:`MATRIX_TOL` relative to ``max(1, |value|)``).  So a stated margin is never a number that was not
-    checked: an edited margin, or one of a claim that is not rechecked, is named.
+def stated_region_check(stored: dict, recomputed: dict) -> Check:
+    """The region entries ``verify`` recomputes from the model (bounds, distances, scales) as the certificate
+    states them: the claims are rechecked with the recomputed ones, so a stored value that differs is a false
+    statement (an edited file), not a weaker claim."""
+    bad = _differs(stored, recomputed)
+    return check("stated region is the recomputed one", bad is None,
+                 f"{len(recomputed)} region entries recomputed from the model agree" if bad is None
+                 else f"stored region entry '{bad}' differs from the one recomputed from the model",
+                 None if bad is None else {"entry": bad})
 
-    Multiplier-sign margins (``multiplier ... >= 0``) are stated on the solver's values before they were
-    clipped to ``>= 0`` (so that a clearly negative multiplier is refused, not hidden); the file stores the
-    clipped multipliers, whose sign the recomputed claims check, so these stated margins cannot be
-    recomputed from the file: they are informational, and the report counts them.
-    """
-    fresh = {m.name: m for m in recomputed}
-    solver_side = [m for m in stored if _multiplier_sign(m.name)]
-    for m in (m for m in stored if not _multiplier_sign(m.name)):
-        other = fresh.get(m.name)
-        if other is None:
-            return check("stated margins are the recomputed ones", False,
-                         f"stored margin '{m.name}' is not a claim that verify rechecks", {"margin": m.name})
-        for what, a, b in (("value", m.value, other.value), ("required", m.required, other.required)):
-            if not abs(a - b) <= MATRIX_TOL * max(1.0, abs(b)):
-                return check("stated margins are the recomputed ones", False,
-                             f"stored margin '{m.name}' states {what} {a:.6g}; recomputed {b:.6g}",
-                             {"margin": m.name, "stored": a, "recomputed": b})
-    note = (f"; {len(solver_side)} multiplier-sign margins state the solver's values before clipping "
-            "(informational; the stored clipped multipliers are checked)" if solver_side else "")
-    return check("stated margins are the recomputed ones", True,
-                 f"{len(stored) - len(solver_side)} stored margins agree with the recomputed ones{note}")
+
+def stated_sandwich_check(name: str, rec: dict, P) -> Check:
+    """A block's stated sandwich constants ``mu = min_k lambda_min(P_k)`` and ``nu = max_k lambda_max(P_k)``
+    against the eigenvalues of its stored matrices (the gains use the recomputed ``mu``)."""
+    lo = float(min(np.linalg.eigvalsh(M)[0] for M in P))
+    hi = float(max(np.linalg.eigvalsh(M)[-1] for M in P))
+    for key, fresh in (("mu", lo), ("nu", hi)):
+        if key in rec and not abs(float(rec[key]) - fresh) <= MATRIX_TOL * max(1.0, abs(fresh)):
+            return check(f"{name}: stated sandwich constants", False,
+                         f"stored {key} {float(rec[key]):.9g}; the stored P give {fresh:.9g}", {key: float(rec[key])})
+    return check(f"{name}: stated sandwich constants", True, f"mu = {lo:.6g}, nu = {hi:.6g} as stated")

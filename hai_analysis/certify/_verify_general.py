@@ -33,8 +33,9 @@ from ._lyapunov import CertificateLyapunov
 from ._pipeline import certify, decay_rate, sublevel
 from ._problem import CertificationProblem, CertifySettings
 from ._two_block import LinearBlock, UncertainInput, block_margins, block_proofs, trigger_form
-from .linear._verify import Check, VerificationReport
+from .core import Check, VerificationReport
 from ._verify_common import (FALSIFICATION_TOL, MATRIX_TOL, check as _check, close as _close, exact_check, start_checks,
+                             stated_region_check, stated_sandwich_check,
                              stated_margins_check)
 from .core._status import Margin
 
@@ -93,6 +94,7 @@ def _block_checks(name, rec, block, coords) -> tuple[list[Check], tuple]:
         off = max(float(np.max(np.abs(np.delete(Pk[i], i)))) for Pk in P)
         out.append(_check(f"{name}: decoupled state {block.state_names[i]} has no cross terms in P", off == 0.0,
                           f"largest off-diagonal entry {off:.3g} (must be exactly 0 for the isotropic lift)"))
+    out.append(stated_sandwich_check(name, rec, P))
     margins = block_margins(block, P, float(rec["tau"]), float(rec["a"]), float(rec["beta"]), rec["lambda"])
     bad = [m for m in margins if not m.ok]
     out.append(_check(f"{name}: matrix inequalities (eigenvalues)", not bad,
@@ -252,6 +254,7 @@ def verify_certificate(cert, loop, problem: CertificationProblem | None = None, 
     kappa = decay_rate(bp, bc, rho)
     checks.append(_check("certified decay rate of U", kappa > 0 and float(sg["kappa"]) <= kappa * (1 + GAIN_REL_TOL),
                          f"stored kappa {sg['kappa']:.4g}, recomputed {kappa:.4g} (must be positive and not exceed it)"))
+    checks.append(stated_region_check(cert.region, data.region))
     level, allowed = float(cert.region["sublevel"]), sublevel({**cert.region, **data.region, "radius": radius}, rho)
     checks.append(_check("region of attraction estimate inside the region", level <= allowed * (1 + 1e-12),
                          f"{{U <= {level:.4g}}} must lie in the region: needs level <= {allowed:.4g}"))

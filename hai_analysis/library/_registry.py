@@ -41,13 +41,17 @@ def parse_overrides(items) -> dict[str, str]:
     return out
 
 
+#: What a number on the command line must look like (``_input.strict_number``).
+NUMBER_NEEDED = "a number (finite, in decimal notation, e.g. 0.5 or 2e-3)"
+
+
 def _typed(field: dataclasses.Field, key: str, text: str):
     kind = field.type if isinstance(field.type, type) else str(field.type)
     if kind in (int, "int", float, "float"):
         integer = kind in (int, "int")
         value = strict_number(text, integer=integer)
         if value is None:
-            need = "an integer (digits only, e.g. 20)" if integer else "a finite decimal number (e.g. 0.5 or 2e-3)"
+            need = "an integer (digits only, e.g. 20)" if integer else NUMBER_NEEDED
             raise ParameterError(f"setting {key!r} needs {need}; got {text!r}")
         return value
     if "tuple" in str(kind):
@@ -95,8 +99,7 @@ def resolve_model(name: str, overrides: Mapping[str, str] | None = None):
         if key in default_loop.params:
             value = strict_number(text)
             if value is None:
-                raise ParameterError(f"parameter {key!r} needs a finite decimal number (e.g. 0.5 or 2e-3); got "
-                                     f"{text!r}")
+                raise ParameterError(f"parameter {key!r} needs {NUMBER_NEEDED}; got {text!r}")
             params[key] = value
         elif key in fields and key not in model.data_settings:
             settings[key] = _typed(fields[key], key, text)

@@ -10,11 +10,12 @@ from ._affine import AFFINE, AffineMatrix
 from ._claims import (EXACT, FLOAT, SDP, Algebra, Bound, ClaimProof, MatrixClaim, ScalarClaim, exact_proofs,
                       float_margins, judge, sdp_constraints)
 from ._conic import ConicData, ConicLine, conic_data
+from ._report import MATRIX_TOL, Check, VerificationReport, stated_margins_check
 from ._exact import EXACT_LDL_MAX_ROWS, UNIT_ROUNDOFF, ExactMatrix, PDProof, verified_positive_definite
 from ._status import (CVXPY_STATUS_TABLE, LMI_SAFETY_REL, CertificateStatus, Margin, NumericalError, SolveOutcome,
                       margin_of, solve_problem)
 
 __all__ = ["ExactMatrix", "PDProof", "verified_positive_definite", "UNIT_ROUNDOFF", "EXACT_LDL_MAX_ROWS", "Algebra", "FLOAT", "SDP",
-           "EXACT", "AFFINE", "AffineMatrix", "Bound", "ConicData", "ConicLine", "conic_data", "MatrixClaim", "ScalarClaim", "ClaimProof", "sdp_constraints", "float_margins", "exact_proofs",
+           "EXACT", "AFFINE", "AffineMatrix", "Bound", "ConicData", "ConicLine", "conic_data", "Check", "VerificationReport", "MATRIX_TOL", "stated_margins_check", "MatrixClaim", "ScalarClaim", "ClaimProof", "sdp_constraints", "float_margins", "exact_proofs",
            "judge", "CVXPY_STATUS_TABLE", "LMI_SAFETY_REL", "CertificateStatus", "Margin", "NumericalError",
            "SolveOutcome", "margin_of", "solve_problem"]

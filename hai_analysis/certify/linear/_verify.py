@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -13,7 +12,8 @@ from ._loop import LinearLoop
 from ._periodic import exact_periodic_limit
 from ._lmi import closed_form_claims
 from ._tight import tight_claims
-from ..core import EXACT, ExactMatrix, MatrixClaim, exact_proofs, float_margins
+from ..core import EXACT, Check, ExactMatrix, MatrixClaim, VerificationReport, exact_proofs, float_margins
+from ..core import stated_margins_check
 from ..core._status import CertificateStatus
 from ._tau import phi_ode_tau
 
@@ -21,45 +21,10 @@ __all__ = ["verify", "VerificationReport", "Check"]
 
 #: Certified tau may exceed the ODE-integrated bound by at most this relative amount (integration error).
 TAU_ODE_REL_TOL = 1e-8
-
-
-@dataclass(frozen=True)
-class Check:
-    """One verification check: ``witness`` names the matrix / eigenvalue / pivot that failed."""
-
-    name: str
-    passed: bool
-    detail: str
-    witness: str = ""
-
-
-@dataclass(frozen=True)
-class VerificationReport:
-    """All checks of :func:`verify`; ``accepted`` iff every check passed."""
-
-    checks: tuple[Check, ...]
-
-    @property
-    def accepted(self) -> bool:
-        """Whether every check passed (and there was at least one)."""
-        return bool(self.checks) and all(c.passed for c in self.checks)
-
-    @property
-    def failed(self) -> tuple[Check, ...]:
-        """The checks that did not pass."""
-        return tuple(c for c in self.checks if not c.passed)
-
-    def message(self) -> str:
-        """``accepted (n checks)`` or ``rejected:`` followed by every failed check and its witness."""
-        if self.accepted:
-            return f"accepted ({len(self.checks)} checks)"
-        return "rejected: " + "; ".join(f"{c.name}: {c.detail} {c.witness}".strip() for c in self.failed)
-
-    def to_pandas(self):
-        """One row per check (name, passed, detail, witness)."""
-        import pandas as pd
-
-        return pd.DataFrame([c.__dict__ for c in self.checks])
+#: A stated number that verify recomputes (T_bound, the exact periodic limit) must agree to this, relative:
+#: both come from iterative computations (an ODE, a bisection on the spectral radius) that differ in the last
+#: digits between BLAS kernels, never at this size.
+STATED_REL_TOL = 1e-6
 
 
 def _claim_checks(float_claims, exact_claims=None) -> list[Check]:
@@ -78,6 +43,23 @@ def _claim_checks(float_claims, exact_claims=None) -> list[Check]:
     return out
 
 
+def _margins(claims):
+    """The recomputed margins of ``claims`` (for the stated-margins check)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return float_margins(claims)
+
+
+def _stated_periodic_limit(cert: Certificate, loop: LinearLoop) -> Check:
+    """The stored ``tau_periodic_exact`` against the recomputed limit (a stated number is rechecked)."""
+    stated, h_ex = cert.tau_periodic_exact, exact_periodic_limit(loop)
+    if stated is None:
+        return Check("stated periodic limit", True, "none stated")
+    ok = (stated == h_ex) or (np.isfinite(h_ex) and abs(float(stated) - h_ex) <= STATED_REL_TOL * h_ex)
+    return Check("stated periodic limit is the recomputed one", bool(ok),
+                 f"stored tau_periodic_exact {float(stated):.9g}, recomputed {h_ex:.9g}",
+                 "" if ok else "witness: the stored exact periodic limit was edited")
+
+
 def _exact_or_none(build):
     """The claims built exactly, or None when a stored entry is not finite (the float checks then fail)."""
     try:
@@ -93,10 +75,16 @@ def _closed_form_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
         claims = closed_form_claims(*emulation_data(loop), P, gamma, L)
     checks = _claim_checks(claims, _exact_or_none(lambda: closed_form_claims(*emulation_data(loop, EXACT), P, gamma,
                                                                              L, EXACT)))
+    checks.append(stated_margins_check(cert.margins, _margins(claims)))
     bound = phi_ode_tau(gamma, L, float(cert.constants.get("lam", 0.0)))
     ok = cert.tau_star <= bound * (1.0 + TAU_ODE_REL_TOL)
     checks.append(Check("tau* <= phi-ODE bound", ok, f"tau* = {cert.tau_star:.9g}, phi ODE gives {bound:.9g}",
                         "" if ok else f"witness: tau* exceeds T(gamma={gamma:.9g}, L={L:.9g})"))
+    if "T_bound" in cert.constants:
+        stated = float(cert.constants["T_bound"])
+        ok = abs(stated - bound) <= STATED_REL_TOL * bound
+        checks.append(Check("stated T(gamma, L) is the phi-ODE bound", ok, f"stored T_bound {stated:.9g}, "
+                            f"recomputed {bound:.9g}", "" if ok else "witness: the stored bound was edited"))
     return checks
 
 
@@ -107,8 +95,9 @@ def _tight_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
     tau = float(cert.tau_star)
     n, d = loop.n_states, loop.n_states + loop.n_outputs
     checks = []
-    ok = N == int(cert.constants["segments"]) and all(M.shape == (d, d) for M in P) and timer in ("elapsed",
-                                                                                                 "remaining")
+    seg = cert.constants["segments"]
+    ok = (isinstance(seg, int) and not isinstance(seg, bool) and N == seg and all(M.shape == (d, d) for M in P)
+          and timer in ("elapsed", "remaining"))
     checks.append(Check("grid shape", ok, f"{N} segments of {d}x{d} matrices, timer {timer!r}"))
     if not ok:
         return checks
@@ -120,11 +109,16 @@ def _tight_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
     checks += _claim_checks(claims,
                             _exact_or_none(lambda: tight_claims(loop, [ExactMatrix.from_float(M) for M in P],
                                                                 Fraction(tau) / N, timer, EXACT)))
+    checks.append(stated_margins_check(cert.margins, _margins(claims)))
     h_ex = exact_periodic_limit(loop)
     ok = tau <= h_ex
     checks.append(Check("tau* <= exact periodic limit", ok, f"tau* = {tau:.6g}, periodic limit {h_ex:.6g}",
                         "" if ok else "witness: a sound tau* can never exceed the periodic limit"))
     return checks
+
+
+_LIFTED_SHAPES = ("wrong shape of P, non-increasing edges, non-positive eps / p_bar, or a cell count that is not the "
+                  "number of edges minus one")
 
 
 def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
@@ -144,10 +138,11 @@ def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
         coords, why = LiftedCoordinates.from_constants(c, n), ""
     except (TypeError, ValueError) as exc:
         coords, why = None, f"{type(exc).__name__}: {exc}"
+    cells = c.get("cells", edges.size - 1)
     ok = (coords is not None and P.shape == (n, n) and edges.ndim == 1 and edges.size >= 2 and edges[0] == 0.0
-          and bool(np.all(np.diff(edges) > 0)) and eps > 0 and p_bar > 0)
+          and bool(np.all(np.diff(edges) > 0)) and eps > 0 and p_bar > 0 and cells == edges.size - 1)
     checks = [Check("lifted data shapes", bool(ok), f"P {P.shape}, {edges.size - 1} cells, eps {eps:.3g}",
-                    "" if ok else f"witness: {why or 'wrong shape of P, non-increasing edges or non-positive eps / p_bar'}")]
+                    "" if ok else f"witness: {why or _LIFTED_SHAPES}")]
     if not ok:
         return checks
     ok = Fraction(float(edges[-1])) ** 2 >= Fraction(tau) / Fraction(coords.unit)
@@ -162,6 +157,7 @@ def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
         MatrixClaim("P > 0", ExactMatrix.from_float(P)),
         MatrixClaim("p_bar I - P > 0", EXACT.eye(n, p_bar) - ExactMatrix.from_float(P)),
         *(MatrixClaim(c.name, ExactMatrix.from_float(c.matrix)) for c in claims[2:])]))
+    checks.append(stated_margins_check(cert.margins, _margins(claims)))
     h_ex = exact_periodic_limit(loop)
     ok = tau <= h_ex
     checks.append(Check("tau* <= exact periodic limit", ok, f"tau* = {tau:.6g}, periodic limit {h_ex:.6g}",
@@ -215,6 +211,7 @@ def verify(certificate: Certificate, loop: LinearLoop) -> VerificationReport:
         return VerificationReport(tuple(checks))
     try:
         checks += kinds[certificate.method](certificate, loop)
+        checks.append(_stated_periodic_limit(certificate, loop))
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         checks.append(Check(f"{certificate.method} certificate data", False, "the data its method needs",
                             f"witness: {type(exc).__name__}: {exc} (a certificate of another kind relabelled?)"))
