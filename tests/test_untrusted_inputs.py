@@ -303,7 +303,7 @@ def _cells_count(data):
 
 @pytest.mark.parametrize("name, edit, check", [
     ("tabuada2007.tight.json", _segments_float, "grid shape"),
-    ("zhang2001.lifted.json", _cells_count, "lifted data shapes"),
+    ("zhang2001.lifted.json", _cells_count, "stated cell count"),
 ], ids=["tight-segments", "lifted-cells"])
 def test_edited_grid_counts_of_a_linear_certificate_are_rejected(runner, tmp_path, name, edit, check):
     """``segments = 12.12`` passed as 12 (``int()``), a wrong cell count was not compared with the edges."""

@@ -117,8 +117,7 @@ def _tight_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
     return checks
 
 
-_LIFTED_SHAPES = ("wrong shape of P, non-increasing edges, non-positive eps / p_bar, or a cell count that is not the "
-                  "number of edges minus one")
+_LIFTED_SHAPES = "wrong shape of P, non-increasing edges or non-positive eps / p_bar"
 
 
 def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
@@ -138,13 +137,16 @@ def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
         coords, why = LiftedCoordinates.from_constants(c, n), ""
     except (TypeError, ValueError) as exc:
         coords, why = None, f"{type(exc).__name__}: {exc}"
-    cells = c.get("cells", edges.size - 1)
     ok = (coords is not None and P.shape == (n, n) and edges.ndim == 1 and edges.size >= 2 and edges[0] == 0.0
-          and bool(np.all(np.diff(edges) > 0)) and eps > 0 and p_bar > 0 and cells == edges.size - 1)
+          and bool(np.all(np.diff(edges) > 0)) and eps > 0 and p_bar > 0)
     checks = [Check("lifted data shapes", bool(ok), f"P {P.shape}, {edges.size - 1} cells, eps {eps:.3g}",
                     "" if ok else f"witness: {why or _LIFTED_SHAPES}")]
     if not ok:
         return checks
+    cells = c.get("cells", edges.size - 1)
+    checks.append(Check("stated cell count", cells == edges.size - 1, f"{cells} cells stated, {edges.size - 1} "
+                        "between the stored edges", "" if cells == edges.size - 1 else
+                        "witness: the cell count or the edges were edited"))
     ok = Fraction(float(edges[-1])) ** 2 >= Fraction(tau) / Fraction(coords.unit)
     checks.append(Check("cells cover [0, tau*]", ok, f"last edge^2 = {edges[-1] ** 2:.12g} vs tau* / time_unit = "
                         f"{tau / coords.unit:.12g}",
