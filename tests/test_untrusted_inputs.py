@@ -176,12 +176,12 @@ def test_an_empty_out_is_refused_everywhere(runner, tmp_path, cmd, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("cmd", [["certify", "linear_hai", "--method", "two-timer", "--quiet"],
-                                 ["tau-bounds", "linear_hai", "--method", "two-timer", "--quiet"]],
+@pytest.mark.parametrize("cmd", [["certify", "linear_hai", "--method", "two-timer", "--tau-hi", "32", "--quiet"],
+                                 ["tau-bounds", "linear_hai", "--method", "two-timer", "--tau-hi", "32", "--quiet"]],
                          ids=["certify", "tau-bounds"])
 def test_sigint_exits_130_and_publishes_nothing(tmp_path, cmd):
-    """A real process, interrupted in the middle of its SDP solves (the two-timer search of linear_hai takes
-    about 90 s): exit 130 with one line saying so, not click's 'Aborted!' with exit 1, and no output file."""
+    """A real process, interrupted in the middle of its SDP solves (the two-timer search of linear_hai up to
+    32 s takes about 90 s; with the default ceiling of 8 s it can end within the wait): exit 130 with one line saying so, not click's 'Aborted!' with exit 1, and no output file."""
     import signal
     import subprocess
     import sys
