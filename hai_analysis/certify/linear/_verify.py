@@ -49,15 +49,22 @@ def _margins(claims):
         return float_margins(claims)
 
 
-def _stated_periodic_limit(cert: Certificate, loop: LinearLoop) -> Check:
-    """The stored ``tau_periodic_exact`` against the recomputed limit (a stated number is rechecked)."""
-    stated, h_ex = cert.tau_periodic_exact, exact_periodic_limit(loop)
+def _periodic_limit_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
+    """The exact periodic limit, recomputed once: ``tau* <=`` it (tight, lifted: a sound tau* never exceeds it;
+    the closed form is checked against its own, smaller bound) and the stored ``tau_periodic_exact`` as it."""
+    h_ex, tau, out = exact_periodic_limit(loop), float(cert.tau_star), []
+    if cert.method in ("tight", "lifted"):
+        ok = tau <= h_ex
+        out.append(Check("tau* <= exact periodic limit", ok, f"tau* = {tau:.6g}, periodic limit {h_ex:.6g}",
+                         "" if ok else "witness: a sound tau* can never exceed the periodic limit"))
+    stated = cert.tau_periodic_exact
     if stated is None:
-        return Check("stated periodic limit", True, "none stated")
+        return out
     ok = (stated == h_ex) or (np.isfinite(h_ex) and abs(float(stated) - h_ex) <= STATED_REL_TOL * h_ex)
-    return Check("stated periodic limit is the recomputed one", bool(ok),
-                 f"stored tau_periodic_exact {float(stated):.9g}, recomputed {h_ex:.9g}",
-                 "" if ok else "witness: the stored exact periodic limit was edited")
+    out.append(Check("stated periodic limit is the recomputed one", bool(ok),
+                     f"stored tau_periodic_exact {float(stated):.9g}, recomputed {h_ex:.9g}",
+                     "" if ok else "witness: the stored exact periodic limit was edited"))
+    return out
 
 
 def _exact_or_none(build):
@@ -110,10 +117,6 @@ def _tight_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
                             _exact_or_none(lambda: tight_claims(loop, [ExactMatrix.from_float(M) for M in P],
                                                                 Fraction(tau) / N, timer, EXACT)))
     checks.append(stated_margins_check(cert.margins, _margins(claims)))
-    h_ex = exact_periodic_limit(loop)
-    ok = tau <= h_ex
-    checks.append(Check("tau* <= exact periodic limit", ok, f"tau* = {tau:.6g}, periodic limit {h_ex:.6g}",
-                        "" if ok else "witness: a sound tau* can never exceed the periodic limit"))
     return checks
 
 
@@ -160,10 +163,6 @@ def _lifted_checks(cert: Certificate, loop: LinearLoop) -> list[Check]:
         MatrixClaim("p_bar I - P > 0", EXACT.eye(n, p_bar) - ExactMatrix.from_float(P)),
         *(MatrixClaim(c.name, ExactMatrix.from_float(c.matrix)) for c in claims[2:])]))
     checks.append(stated_margins_check(cert.margins, _margins(claims)))
-    h_ex = exact_periodic_limit(loop)
-    ok = tau <= h_ex
-    checks.append(Check("tau* <= exact periodic limit", ok, f"tau* = {tau:.6g}, periodic limit {h_ex:.6g}",
-                        "" if ok else "witness: a sound tau* can never exceed the periodic limit"))
     return checks
 
 
@@ -213,7 +212,7 @@ def verify(certificate: Certificate, loop: LinearLoop) -> VerificationReport:
         return VerificationReport(tuple(checks))
     try:
         checks += kinds[certificate.method](certificate, loop)
-        checks.append(_stated_periodic_limit(certificate, loop))
+        checks += _periodic_limit_checks(certificate, loop)
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         checks.append(Check(f"{certificate.method} certificate data", False, "the data its method needs",
                             f"witness: {type(exc).__name__}: {exc} (a certificate of another kind relabelled?)"))
