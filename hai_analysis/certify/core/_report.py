@@ -14,9 +14,10 @@ __all__ = ["Check", "VerificationReport", "MATRIX_TOL", "stated_margins_check"]
 #: Stored and recomputed numbers (model matrices, stated margins) must agree to this (relative to max(1, |x|)).
 MATRIX_TOL = 1e-8
 #: A stated margin may differ from the recomputed one by this much more, relative to it: a margin recomputed
-#: through an equivalent but differently rounded path (the lifted method's matrix exponentials in coordinates
-#: scaled by a power of two) moves by about 1e-4 of itself; an edited margin (1 %) is far outside.
-STATED_MARGIN_REL = 1e-3
+#: through an equivalent but differently rounded path (the lifted method's matrix exponentials of a loop in
+#: coordinates of condition 1e6, its dense factor scaled by a power of two) moved by 1.4e-4 of itself with
+#: OpenBLAS's Haswell kernel and 1.4e-3 with SkylakeX; an edited margin (1 %) stays outside.
+STATED_MARGIN_REL = 5e-3
 
 
 @dataclass(frozen=True)
